@@ -1,0 +1,1 @@
+"""sportscal core: pure-Python sports camera calibration (never imports rclpy)."""

@@ -1,0 +1,11 @@
+# Basketball main camera: high in the stands at half court, behind the near sideline.
+# Geometry: court 28 x 15 m; 8 m up and 10 m back, it looks down ~25 deg at the court centre.
+sport: basketball
+about: FIBA 28 x 15 m court, side camera at half court
+image_size: [1280, 720]
+center_mean_m: [14.0, -10.0, 8.0]
+center_std_m: [1.5, 2.0, 2.0]
+pan_deg: [-50.0, 50.0]
+tilt_deg: [-35.0, -12.0]
+roll_deg: [-0.5, 0.5]
+focal_length_px: [700.0, 3500.0]

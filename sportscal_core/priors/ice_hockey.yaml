@@ -1,0 +1,11 @@
+# Ice hockey main camera: upper stands at the centre red line, behind the near boards.
+# Geometry: rink 60 x 30 m; 12 m up and 15 m back, it looks down ~22 deg at centre ice.
+sport: ice_hockey
+about: IIHF 60 x 30 m rink, side camera at the centre line
+image_size: [1280, 720]
+center_mean_m: [30.0, -15.0, 12.0]
+center_std_m: [2.0, 3.0, 2.0]
+pan_deg: [-55.0, 55.0]
+tilt_deg: [-35.0, -10.0]
+roll_deg: [-0.5, 0.5]
+focal_length_px: [800.0, 4000.0]

@@ -1,0 +1,12 @@
+# Indoor volleyball main camera: in the stands behind the near sideline, level with the net.
+# Geometry: court 18 x 9 m; a camera 7 m up and 12 m behind the sideline sees the whole court
+# at about f = 1200 px (1280 px wide) and looks down about 23 deg.
+sport: volleyball
+about: FIVB 18 x 9 m court, side camera at the net line
+image_size: [1280, 720]
+center_mean_m: [9.0, -12.0, 7.0]
+center_std_m: [1.0, 2.0, 1.5]
+pan_deg: [-45.0, 45.0]
+tilt_deg: [-35.0, -12.0]
+roll_deg: [-0.5, 0.5]
+focal_length_px: [800.0, 3500.0]

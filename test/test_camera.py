@@ -1,0 +1,171 @@
+"""PTZ camera model: conventions, round trips, homography decomposition and fitting."""
+import json
+from pathlib import Path
+
+import cv2
+import numpy as np
+import pytest
+
+from sportscal_core.camera import (CameraBatch, PTZCamera, apply_homography, front_of_camera,
+                                   homographies, ptz_angles, ptz_rotation)
+from sportscal_core.camera_fit import decompose_homography, fit_camera, normalize_homography
+
+WORLDCUP = Path(__file__).resolve().parents[1].parent / "shared" / "data" / "worldcup2014"
+SIZE = (1280, 720)
+
+
+def random_cameras(n: int, seed: int = 1) -> list[PTZCamera]:
+    rng = np.random.default_rng(seed)
+    return [PTZCamera(rng.uniform(1000, 6000), np.radians(rng.uniform(-35, 35)),
+                      np.radians(rng.uniform(-15, -5)),
+                      rng.normal([52, -45, 17], [2, 9, 3]), SIZE,
+                      np.radians(rng.uniform(-0.5, 0.5))) for _ in range(n)]
+
+
+def optical_axis(cam: PTZCamera) -> np.ndarray:
+    return cam.R.T @ np.array([0.0, 0.0, 1.0])
+
+
+def test_level_camera_looks_along_plus_y():
+    cam = PTZCamera(2000.0, 0.0, 0.0, [52.5, -40.0, 15.0])
+    np.testing.assert_allclose(optical_axis(cam), [0, 1, 0], atol=1e-12)
+    # image x is field +X, image y is field -Z (down)
+    np.testing.assert_allclose(cam.R[0], [1, 0, 0], atol=1e-12)
+    np.testing.assert_allclose(cam.R[1], [0, 0, -1], atol=1e-12)
+
+
+def test_pan_right_and_tilt_down_signs():
+    right = PTZCamera(2000.0, np.radians(20), 0.0, [52.5, -40.0, 15.0])
+    down = PTZCamera(2000.0, 0.0, np.radians(-10), [52.5, -40.0, 15.0])
+    axis = optical_axis(right)
+    assert axis[0] > 0.3 and axis[2] == pytest.approx(0, abs=1e-12)
+    np.testing.assert_allclose(np.degrees(np.arctan2(axis[0], axis[1])), 20, atol=1e-9)
+    axis = optical_axis(down)
+    np.testing.assert_allclose(np.degrees(np.arcsin(axis[2])), -10, atol=1e-9)
+    # a point further along +X appears further right in the image
+    u = down.project(np.array([[50.0, 10.0], [55.0, 10.0]]))[:, 0]
+    assert u[1] > u[0]
+
+
+def test_rotation_angle_round_trip():
+    rng = np.random.default_rng(0)
+    pan, tilt, roll = rng.uniform(-1.2, 1.2, (3, 500))
+    r = ptz_rotation(pan, tilt, roll)
+    assert r.shape == (500, 3, 3)
+    np.testing.assert_allclose(r @ np.swapaxes(r, 1, 2), np.broadcast_to(np.eye(3), r.shape),
+                               atol=1e-12)
+    back = ptz_angles(r)
+    np.testing.assert_allclose(np.stack(back), np.stack([pan, tilt, roll]), atol=1e-9)
+
+
+def test_homography_is_projection_of_ground_plane():
+    for cam in random_cameras(5):
+        np.testing.assert_allclose(cam.homography, cam.P[:, [0, 1, 3]], rtol=1e-12)
+        pts = np.array([[10.0, 5.0], [52.0, 30.0], [100.0, 60.0]])
+        np.testing.assert_allclose(apply_homography(cam.homography, pts), cam.project(pts),
+                                   atol=1e-9)
+
+
+def test_batch_homographies_match_single_cameras():
+    cams = random_cameras(20)
+    batch = CameraBatch.from_array(np.array([[c.focal_length, c.pan, c.tilt, c.roll, *c.center]
+                                             for c in cams]), SIZE)
+    hs = batch.homographies()
+    for h, cam in zip(hs, cams):
+        np.testing.assert_allclose(h, cam.homography, rtol=1e-12)
+    np.testing.assert_allclose(batch[3].homography, cams[3].homography, rtol=1e-12)
+    small = batch.homographies((320, 180))
+    np.testing.assert_allclose(apply_homography(small[0], np.array([[52.0, 30.0]])) * 4,
+                               apply_homography(hs[0], np.array([[52.0, 30.0]])), atol=1e-9)
+    np.testing.assert_allclose(homographies(cams[0].focal_length, cams[0].pan, cams[0].tilt,
+                                            cams[0].roll, cams[0].center, SIZE), hs[0])
+
+
+def test_project_back_project_round_trip():
+    rng = np.random.default_rng(2)
+    for cam in random_cameras(10):
+        px = rng.uniform([0, 400], [1280, 720], (100, 2))
+        ground = cam.back_project(px)
+        ok = np.isfinite(ground[:, 0])
+        assert ok.mean() > 0.9
+        np.testing.assert_allclose(cam.project(ground[ok]), px[ok], atol=1e-9)
+    sky = PTZCamera(2000.0, 0.0, np.radians(10), [52, -40, 15]).back_project(np.array([[640, 0.0]]))
+    assert np.all(np.isnan(sky))
+
+
+def test_front_of_camera():
+    cam = PTZCamera(2000.0, 0.0, np.radians(-10), [52.5, -40.0, 15.0])
+    inside = front_of_camera(cam.homography, np.array([[52.5, 30.0], [52.5, -60.0]]))
+    assert inside.tolist() == [True, False]
+
+
+def test_projection_matrix_round_trip():
+    for cam in random_cameras(10):
+        back = PTZCamera.from_projection(-2.5 * cam.P, SIZE)
+        np.testing.assert_allclose([back.focal_length, back.pan, back.tilt, back.roll],
+                                   [cam.focal_length, cam.pan, cam.tilt, cam.roll], atol=1e-9)
+        np.testing.assert_allclose(back.center, cam.center, atol=1e-9)
+
+
+@pytest.mark.parametrize("scale", [1.0, -3.1, 1e-4])
+def test_decompose_homography_round_trip(scale):
+    for cam in random_cameras(10):
+        back = decompose_homography(scale * cam.homography, SIZE)
+        np.testing.assert_allclose([back.focal_length, back.pan, back.tilt, back.roll],
+                                   [cam.focal_length, cam.pan, cam.tilt, cam.roll], atol=1e-9,
+                                   rtol=1e-9)
+        np.testing.assert_allclose(back.center, cam.center, atol=1e-9)
+
+
+def test_fit_camera_with_known_center_recovers_ptz():
+    for cam in random_cameras(5, seed=7):
+        start = PTZCamera(cam.focal_length * 1.1, cam.pan + 0.02, cam.tilt - 0.01, cam.center,
+                          SIZE)
+        back = fit_camera(cam.homography, SIZE, center=cam.center, initial=start)
+        np.testing.assert_allclose([back.focal_length, back.pan, back.tilt, back.roll],
+                                   [cam.focal_length, cam.pan, cam.tilt, cam.roll], atol=1e-6,
+                                   rtol=1e-7)
+
+
+def test_fit_camera_is_nearest_camera_for_noisy_homography():
+    cam = random_cameras(1, seed=3)[0]
+    noisy = cam.homography @ np.array([[1.0, 2e-4, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]])
+    fitted = fit_camera(noisy, SIZE)
+    grid = np.array([[40.0, 10.0], [60.0, 10.0], [50.0, 40.0]])
+    err_fit = np.linalg.norm(apply_homography(fitted.homography, grid) -
+                             apply_homography(noisy, grid), axis=1).max()
+    err_true = np.linalg.norm(apply_homography(cam.homography, grid) -
+                              apply_homography(noisy, grid), axis=1).max()
+    assert err_fit <= err_true + 1e-6
+
+
+def test_bad_camera_and_homography_input():
+    with pytest.raises(ValueError):
+        PTZCamera(float("nan"), 0.0, 0.0, [0, 0, 10])
+    with pytest.raises(ValueError):
+        PTZCamera(-5.0, 0.0, 0.0, [0, 0, 10])
+    with pytest.raises(ValueError):
+        normalize_homography(np.zeros((3, 3)), SIZE)
+    with pytest.raises(ValueError):
+        normalize_homography(np.full((3, 3), np.inf), SIZE)
+
+
+@pytest.fixture(scope="module")
+def worldcup_cameras() -> dict:
+    path = WORLDCUP / "train_val_cameras.json"
+    if not path.is_file():
+        pytest.skip(f"shared WorldCup data not found at {WORLDCUP}")
+    return json.loads(path.read_text())["cameras"]
+
+
+def test_worldcup_cameras_follow_the_convention(worldcup_cameras):
+    """Real fitted cameras decompose into the paper's ranges: pan ~+-35, tilt -15..-5 deg."""
+    for key, entry in worldcup_cameras.items():
+        u, v, f, rx, ry, rz, cx, cy, cz = entry["camera9"]
+        r = cv2.Rodrigues(np.array([rx, ry, rz]))[0]
+        pan, tilt, roll = np.degrees(ptz_angles(r))
+        assert (u, v) == (640.0, 360.0)
+        assert -45 < pan < 45 and -17 < tilt < -5 and abs(roll) < 1.5, key
+        cam = PTZCamera(f, np.radians(pan), np.radians(tilt), [cx, cy, cz], SIZE, np.radians(roll))
+        np.testing.assert_allclose(cam.R, r, atol=1e-12)
+        assert cz > 5 and cy < 0  # above the field, behind the near touchline
