@@ -49,7 +49,10 @@ def parse_homography(spec: str, frame: str | None = None) -> np.ndarray:
                 raise ValueError(f"{spec}: holds {len(data)} frames; choose one with --frame "
                                  f"(e.g. {next(iter(data), '?')})")
             data = data[frame]
-    h = np.asarray(data, dtype=np.float64)
+    try:
+        h = np.asarray(data, dtype=np.float64)
+    except (TypeError, ValueError):
+        h = np.zeros(0)
     if h.shape != (3, 3) or not np.all(np.isfinite(h)):
         raise ValueError(f"{spec}: homography must be a finite 3x3 matrix")
     return worldcup_homography_to_field(h) if convert else h

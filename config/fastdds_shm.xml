@@ -1,0 +1,42 @@
+<?xml version="1.0" encoding="UTF-8" ?>
+<!--
+  sportscal default Fast DDS profile (Fast DDS 2.x, rmw_fastrtps_cpp on ROS 2 Jazzy).
+
+  Why: camera frames are several MB each. Fast DDS' built-in shared-memory transport uses
+  small segments and drops such frames between processes (seen: 40 of 150 frames lost at
+  1280x720, 30 Hz, best-effort). With a 32 MiB SHM segment (port queue capacity 1024) plus a
+  UDPv4 transport for other hosts, and the built-in transports off, 150/150 arrived at ~5 ms.
+
+  sportscal_ros.dds_profile.ensure_fastdds_profile() points FASTRTPS_DEFAULT_PROFILES_FILE
+  (and FASTDDS_DEFAULT_PROFILES_FILE) at this file before rclpy.init(), unless the user has
+  set either variable. To use it for other ROS processes (ros2 bag play, rviz ...):
+    export FASTRTPS_DEFAULT_PROFILES_FILE=<this file>
+  Installed copy: <prefix>/share/sportscal_ros/config/fastdds_shm.xml
+-->
+<dds xmlns="http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles">
+  <profiles>
+    <transport_descriptors>
+      <transport_descriptor>
+        <transport_id>sportscal_shm</transport_id>
+        <type>SHM</type>
+        <!-- 32 MiB = 33554432 bytes: room for several 1920x1080 bgr8 frames (6.2 MB each) -->
+        <segment_size>33554432</segment_size>
+        <port_queue_capacity>1024</port_queue_capacity>
+      </transport_descriptor>
+      <transport_descriptor>
+        <transport_id>sportscal_udpv4</transport_id>
+        <type>UDPv4</type>
+      </transport_descriptor>
+    </transport_descriptors>
+
+    <participant profile_name="sportscal_participant" is_default_profile="true">
+      <rtps>
+        <userTransports>
+          <transport_id>sportscal_shm</transport_id>
+          <transport_id>sportscal_udpv4</transport_id>
+        </userTransports>
+        <useBuiltinTransports>false</useBuiltinTransports>
+      </rtps>
+    </participant>
+  </profiles>
+</dds>

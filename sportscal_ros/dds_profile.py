@@ -1,0 +1,91 @@
+"""Point Fast DDS at sportscal's shared-memory profile (config/fastdds_shm.xml).
+
+Multi-MB camera frames need bigger shared-memory segments than Fast DDS' default; see the
+comment in config/fastdds_shm.xml and ../shared/DESIGN.md. Fast DDS reads the profile file
+when the process creates its first DDS participant, so call :func:`ensure_fastdds_profile`
+before ``rclpy.init()`` (or pass its environment to a child process)::
+
+    from sportscal_ros.dds_profile import ensure_fastdds_profile
+    ensure_fastdds_profile()
+    rclpy.init(args=args)
+
+There is one copy of the profile: ``config/fastdds_shm.xml`` in the source tree, installed
+by setup.py's data_files as ``<prefix>/share/sportscal_ros/config/fastdds_shm.xml``. This
+module finds it in either place.
+"""
+
+from __future__ import annotations
+
+import os
+import sys
+from pathlib import Path
+from typing import Iterator, MutableMapping
+
+PROFILE_FILENAME = 'fastdds_shm.xml'
+PACKAGE_NAME = 'sportscal_ros'
+
+# Fast DDS 2.x (ROS 2 Jazzy) reads FASTRTPS_DEFAULT_PROFILES_FILE; Fast DDS 3.x reads
+# FASTDDS_DEFAULT_PROFILES_FILE. We set both, and respect either if the user set it.
+PROFILE_ENV_VARS = ('FASTRTPS_DEFAULT_PROFILES_FILE', 'FASTDDS_DEFAULT_PROFILES_FILE')
+# Files Fast DDS loads from the working directory when no variable is set.
+CWD_PROFILE_FILES = ('DEFAULT_FASTRTPS_PROFILES.xml', 'DEFAULT_FASTDDS_PROFILES.xml')
+
+
+def _candidate_paths() -> Iterator[Path]:
+    here = Path(__file__).resolve().parent
+    # 1. Source tree (also an editable install): <repo>/sportscal_ros/ -> <repo>/config/.
+    yield here.parent / 'config' / PROFILE_FILENAME
+    # 2. Installed next to this module: <prefix>/lib/pythonX.Y/site-packages/sportscal_ros/
+    #    -> <prefix>/share/sportscal_ros/config/ (venv, --prefix, --user, colcon install/).
+    if len(here.parents) >= 4:
+        yield here.parents[3] / 'share' / PACKAGE_NAME / 'config' / PROFILE_FILENAME
+    # 3. The running interpreter's prefix (a venv the package was pip-installed into).
+    yield Path(sys.prefix) / 'share' / PACKAGE_NAME / 'config' / PROFILE_FILENAME
+    # 4. Any ament prefix that has the package (sourced ROS workspaces).
+    for prefix in os.environ.get('AMENT_PREFIX_PATH', '').split(os.pathsep):
+        if prefix:
+            yield Path(prefix) / 'share' / PACKAGE_NAME / 'config' / PROFILE_FILENAME
+
+
+def packaged_profile_path() -> str | None:
+    """Absolute path of the shipped Fast DDS profile, or None if it cannot be found."""
+    for path in _candidate_paths():
+        if path.is_file():
+            return str(path)
+    return None
+
+
+def user_profile(environ: MutableMapping[str, str] = os.environ,
+                 cwd: str | os.PathLike | None = None) -> str | None:
+    """The Fast DDS profile the user chose (environment variable or working-directory file)."""
+    for var in PROFILE_ENV_VARS:
+        if environ.get(var):
+            return environ[var]
+    directory = Path(cwd) if cwd is not None else Path.cwd()
+    for name in CWD_PROFILE_FILES:
+        if (directory / name).is_file():
+            return str(directory / name)
+    return None
+
+
+def ensure_fastdds_profile(environ: MutableMapping[str, str] = os.environ,
+                           cwd: str | os.PathLike | None = None) -> str | None:
+    """Make Fast DDS use sportscal's SHM profile unless the user configured one.
+
+    If ``FASTRTPS_DEFAULT_PROFILES_FILE`` or ``FASTDDS_DEFAULT_PROFILES_FILE`` is set
+    (non-empty), or a ``DEFAULT_FASTRTPS_PROFILES.xml``/``DEFAULT_FASTDDS_PROFILES.xml`` is in
+    the working directory (``cwd``, default the process's), ``environ`` is left alone.
+    Otherwise both variables are set to the packaged profile.
+
+    Returns the path of the profile now in effect (the user's or ours), or None when the user
+    set none and the packaged file cannot be found (Fast DDS then runs with its defaults).
+    """
+    chosen = user_profile(environ, cwd)
+    if chosen is not None:
+        return chosen
+    path = packaged_profile_path()
+    if path is None:
+        return None
+    for var in PROFILE_ENV_VARS:
+        environ[var] = path
+    return path
