@@ -169,3 +169,30 @@ def test_worldcup_cameras_follow_the_convention(worldcup_cameras):
         cam = PTZCamera(f, np.radians(pan), np.radians(tilt), [cx, cy, cz], SIZE, np.radians(roll))
         np.testing.assert_allclose(cam.R, r, atol=1e-12)
         assert cz > 5 and cy < 0  # above the field, behind the near touchline
+
+
+def test_worldcup_cameras_reproduce_their_homographies(worldcup_cameras):
+    """FORMAT.md: the 22 PTZ-fitted cameras approximate the ground truth (IoU_part >= 0.9)."""
+    from sportscal_core.metrics import WORLDCUP_FIELD_RECT, load_worldcup_homographies, iou_part
+    truth = load_worldcup_homographies(WORLDCUP / "train_val_homographies.json")
+    for key, entry in worldcup_cameras.items():
+        u, v, f, rx, ry, rz, cx, cy, cz = entry["camera9"]
+        pan, tilt, roll = ptz_angles(cv2.Rodrigues(np.array([rx, ry, rz]))[0])
+        cam = PTZCamera(f, float(pan), float(tilt), [cx, cy, cz], SIZE, float(roll))
+        iou = iou_part(cam.homography, truth[int(key.split("/")[1])], SIZE, WORLDCUP_FIELD_RECT)
+        assert iou >= 0.9, key
+        assert iou == pytest.approx(entry["iou_vs_homography"], abs=0.02), key
+
+
+def test_best_fit_cameras_of_the_worldcup_ground_truth(worldcup_cameras):
+    """Free-centre fits of all 209 hand-made homographies: mean IoU_part ~0.99 (the ground
+    truth is a few px off any pinhole camera), centres near the venue prior."""
+    from sportscal_core.metrics import WORLDCUP_FIELD_RECT, load_worldcup_homographies, iou_part
+    truth = load_worldcup_homographies(WORLDCUP / "train_val_homographies.json")
+    ious, centers = [], []
+    for h in truth.values():
+        cam = fit_camera(h, SIZE)
+        ious.append(iou_part(cam.homography, h, SIZE, WORLDCUP_FIELD_RECT))
+        centers.append(cam.center)
+    assert np.mean(ious) >= 0.985 and np.min(ious) > 0.9
+    np.testing.assert_allclose(np.mean(centers, 0), [52.4, -45.2, 16.8], atol=1.5)

@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from sportscal_core import engine
-from sportscal_core.bench_render import sample_broadcast_homographies
+from sportscal_core.bench.render import sample_broadcast_homographies
 from sportscal_core.camera import homographies
 from sportscal_core.fields import FieldTemplate, load_template
 

@@ -9,9 +9,9 @@ import argparse
 import sys
 from collections.abc import Sequence
 
-from . import demo, render
+from . import bench, demo, render
 
-COMMANDS = (render, demo)
+COMMANDS = (render, bench, demo)
 """Subcommand modules, in --help order."""
 
 

@@ -1,7 +1,6 @@
 """``sportscal bench render``: throughput of the edge-image renderer (``sportscal_core.engine``).
 
-Samples realistic broadcast PTZ cameras (``sportscal_core.camera.homographies``) around the main
-camera position of a 105 x 68 m soccer pitch, renders their edge images (``render_edges`` into a
+Samples broadcast PTZ cameras from the WorldCup venue prior (105 x 68 m soccer pitch), renders their edge images (``render_edges`` into a
 reused buffer, ``--batch`` cameras per call) at each size with each worker count and prints
 images/s over the whole run plus the median over calls of the time per image.
 """
@@ -12,30 +11,18 @@ import argparse
 import os
 import platform
 import time
-from typing import Any, Sequence
+from collections.abc import Sequence
+from typing import Any
 
 import numpy as np
 
 from sportscal_core import engine
-from sportscal_core.camera import homographies
 from sportscal_core.fields import load_template
-
-# Broadcast camera distribution (paper, soccer; field frame of DESIGN.md), at 1280x720.
-CENTER_MEAN_M = np.array([52.4, -45.2, 16.8])
-CENTER_STD_M = np.array([2.2, 9.4, 2.9])
-PAN_RANGE_DEG = (-35.0, 35.0)
-TILT_RANGE_DEG = (-15.0, -5.0)
-FOCAL_RANGE_PX_1280 = (1000.0, 6000.0)
-
+from sportscal_core.prior import load_prior
 
 def sample_broadcast_homographies(n: int, image_size: Sequence[int], seed: int = 0) -> np.ndarray:
-    """(n, 3, 3) homographies of random soccer broadcast cameras at ``image_size``."""
-    rng = np.random.default_rng(seed)
-    C = rng.normal(CENTER_MEAN_M, CENTER_STD_M, size=(n, 3))
-    pan = np.deg2rad(rng.uniform(*PAN_RANGE_DEG, n))
-    tilt = np.deg2rad(rng.uniform(*TILT_RANGE_DEG, n))
-    f = rng.uniform(*FOCAL_RANGE_PX_1280, n) * (image_size[0] / 1280.0)
-    return homographies(f, pan, tilt, 0.0, C, image_size)
+    """(n, 3, 3) homographies of soccer broadcast cameras from the WorldCup prior at ``image_size``."""
+    return load_prior("worldcup").sample(n, seed).homographies(tuple(image_size))
 
 
 # --------------------------------------------------------------------------- bench
@@ -67,8 +54,8 @@ def _parse_size(s: str) -> tuple[int, int]:
     return w, h
 
 
-def main(argv: Sequence[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(prog="sportscal bench render", description=__doc__.splitlines()[0])
+def add_arguments(ap: argparse.ArgumentParser) -> None:
+    """Options of ``sportscal bench render``."""
     ap.add_argument("--n", type=int, default=5000, help="cameras per configuration (default 5000)")
     ap.add_argument("--size", type=_parse_size, action="append",
                     help="WxH, repeatable (default 320x180 and 1280x720)")
@@ -76,7 +63,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     ap.add_argument("--batch", type=int, default=500, help="cameras per render_edges call (default 500)")
     ap.add_argument("--physical-width", action="store_true", help="render painted widths (strip polygons)")
     ap.add_argument("--seed", type=int, default=0)
-    args = ap.parse_args(argv)
+
+
+def run(args: argparse.Namespace) -> int:
+    """Print the throughput table."""
     sizes = args.size or [(320, 180), (1280, 720)]
     workers = args.workers or [1, 2]
     template = load_template("soccer")
@@ -95,7 +85,3 @@ def main(argv: Sequence[str] | None = None) -> int:
             rate, med = _bench(H, template, size, wk, args.batch, args.physical_width)
             print(f"{size[0]:>5}x{size[1]:<4} {wk:>7} {rate:>10.0f} {med:>14.4f} {lit:>11.0f}")
     return 0
-
-
-if __name__ == "__main__":
-    raise SystemExit(main())
