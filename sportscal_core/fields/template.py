@@ -67,6 +67,10 @@ class FieldTemplate:
     def sample_points(self, spacing_m: float) -> np.ndarray:
         """(N, 2) points along all markings, consecutive points on a polyline at most
         ``spacing_m`` apart; includes every polyline vertex; ordered polyline by polyline."""
+        return self.sample_points_with_ids(spacing_m)[0]
+
+    def sample_points_with_ids(self, spacing_m: float) -> tuple[np.ndarray, np.ndarray]:
+        """:meth:`sample_points` and, for each point, the index of its polyline (N,)."""
         if not (spacing_m > 0 and math.isfinite(spacing_m)):
             raise ValueError(f"spacing_m must be a positive finite number, got {spacing_m!r}")
         seg = self.segments()
@@ -78,7 +82,8 @@ class FieldTemplate:
         idx = np.repeat(np.arange(len(seg)), count)
         k = np.arange(count.sum()) - np.repeat(np.cumsum(count) - count, count)
         t = (k / n[idx])[:, None]
-        return seg[idx, 0] + t * d[idx]
+        owner = np.repeat(np.arange(len(self.polylines)), [len(p) - 1 for p in self.polylines])
+        return seg[idx, 0] + t * d[idx], owner[idx]
 
     @property
     def rectangle(self) -> np.ndarray:

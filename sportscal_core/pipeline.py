@@ -1,0 +1,112 @@
+"""The calibrator: an edge image in, a trusted camera (or an honest refusal) out.
+
+Retrieve the k nearest database poses by edge feature, refine them all at once on the coarse
+truncated distance image and the best through the finer levels (Lucas-Kanade,
+:mod:`sportscal_core.refine`), and keep the best aligned. Confidence comes from the alignment itself: the share of model marking points on an
+observed edge (precision) and of observed edge pixels on the model (recall).
+"""
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .camera import PTZCamera
+from .database import FeatureDatabase
+from .features import EdgeFeature
+from .fields import FieldTemplate
+from .refine import Alignment, RefineConfig, observe, refine
+
+MIN_EDGE_PIXELS = 200
+"""An edge image with fewer lit pixels (at 1280x720, scaled with the area) has no field."""
+MIN_STRUCTURE = 3
+"""Aligned markings needed to trust a pose (1 per straight line, 2 per curve): one line, or
+two parallel ones, fit many cameras."""
+
+
+@dataclass(frozen=True)
+class CalibratorConfig:
+    """Search and trust settings of :class:`Calibrator`."""
+
+    top_k: int = 16
+    """Database neighbours retrieved per frame; all are refined at the coarsest level."""
+    confidence_threshold: float = 0.5
+    """Below this confidence the frame is not calibrated (``ok`` false)."""
+    refine: RefineConfig = field(default_factory=RefineConfig)
+
+
+@dataclass(frozen=True)
+class CameraEstimate:
+    """One frame's result. Pixels refer to the frame as received."""
+
+    ok: bool
+    reason: str                         # "" when ok, else why the frame is not trusted
+    confidence: float                   # 0..1
+    homography: np.ndarray | None       # H_field_to_image (3, 3), best image alignment
+    camera: PTZCamera | None            # physical camera (f px, pan/tilt/roll rad, centre m)
+    precision: float = 0.0
+    recall: float = 0.0
+    timing_ms: dict = field(default_factory=dict)
+    state: str = "relocalising"         # how it was found (single frames: relocalising)
+
+
+def confidence_from_alignment(a: Alignment) -> float:
+    """Map alignment quality to [0, 1]: 0.5 where the F-score of precision and recall is 0.6.
+
+    A correct pose on clean edges scores precision ~1 and recall ~0.9 (F ~0.95 -> ~0.94); with
+    heavy occlusion and clutter, both drop to ~0.6-0.7; a wrong pose explains few edges."""
+    p, r = a.precision, a.recall
+    f = 0.0 if p + r == 0 else 2 * p * r / (p + r)
+    return float(np.clip(0.5 + (f - 0.6) / 0.7, 0.0, 1.0))
+
+
+class Calibrator:
+    """Calibrates edge images of one sport against a feature-pose database.
+
+    Holds the loaded database, feature network and template, so nothing is reloaded per frame.
+    """
+
+    def __init__(self, database: FeatureDatabase, feature: EdgeFeature,
+                 template: FieldTemplate, config: CalibratorConfig = CalibratorConfig()):
+        self.database, self.feature, self.template, self.config = \
+            database, feature, template, config
+        self._cameras = database.camera_batch()
+
+    def candidates(self, edges: np.ndarray, image_size: tuple[int, int]) -> list[PTZCamera]:
+        """Retrieved cameras (nearest first), scaled to ``image_size``."""
+        idx, _ = self.database.query(self.feature.embed(edges), self.config.top_k)
+        return [self._cameras[int(i)].scaled(image_size) for i in idx[0]]
+
+    def calibrate(self, edges: np.ndarray) -> CameraEstimate:
+        """Calibrate one edge image (uint8, white markings on black, any size of the
+        database's aspect ratio)."""
+        t0 = time.perf_counter()
+        if edges.ndim != 2 or edges.dtype != np.uint8 or edges.size == 0:
+            raise ValueError(f"edge image must be a non-empty 2-D uint8 array, got "
+                             f"{edges.dtype} {edges.shape}")
+        h, w = edges.shape
+        db_w, db_h = self.database.image_size
+        if abs(w / h - db_w / db_h) > 0.01 * db_w / db_h:
+            raise ValueError(f"edge image {w}x{h} has another aspect ratio than the "
+                             f"database ({db_w}x{db_h})")
+        lit = int(np.count_nonzero(edges >= 128))
+        if lit < MIN_EDGE_PIXELS * (w * h) / (1280 * 720):
+            return CameraEstimate(False, "no field markings", 0.0, None, None,
+                                  timing_ms={"total": 1e3 * (time.perf_counter() - t0)})
+        levels = observe(edges, self.config.refine)
+        t1 = time.perf_counter()
+        cams = self.candidates(edges, (w, h))
+        t2 = time.perf_counter()
+        best = refine(levels, self.template, cams, self.config.refine)
+        t3 = time.perf_counter()
+        conf = confidence_from_alignment(best)
+        if best.structure < MIN_STRUCTURE:
+            ok, reason = False, "too few markings in view (ambiguous)"
+        else:
+            ok = conf >= self.config.confidence_threshold
+            reason = "" if ok else "low confidence"
+        timing = {"observe": 1e3 * (t1 - t0), "retrieve": 1e3 * (t2 - t1),
+                  "refine": 1e3 * (t3 - t2), "total": 1e3 * (t3 - t0)}
+        return CameraEstimate(ok, reason, conf, best.homography,
+                              best.camera, best.precision, best.recall, timing)
