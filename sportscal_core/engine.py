@@ -229,8 +229,16 @@ def _as_batch(H: np.ndarray) -> tuple[np.ndarray, bool]:
     return H, False
 
 
+TO_PIXEL_INDEX = np.array([[1.0, 0.0, -0.5], [0.0, 1.0, -0.5], [0.0, 0.0, 1.0]])
+"""Continuous image coordinates (pixel (i, j) covers [i, i+1) x [j, j+1), so the principal
+point w/2, h/2 is the true image centre) -> OpenCV's pixel-index coordinates (centres at
+integers)."""
+
+
 def _normalise(H: np.ndarray) -> np.ndarray:
-    """Scale each H by a positive factor so max|H| = 1 (keeps the sign of w); non-finite -> 0."""
+    """Map to pixel-index coordinates and scale each H by a positive factor so max|H| = 1
+    (keeps the sign of w); non-finite -> 0."""
+    H = TO_PIXEL_INDEX @ H
     s = np.abs(H).reshape(len(H), -1).max(axis=1)
     good = np.isfinite(s) & (s > 0)
     Hn = np.zeros_like(H)

@@ -21,7 +21,9 @@ coarse level refines every retrieved candidate at once; the best few continue to
 Two parametrisations share the residuals: the PTZ camera (log f, pan, tilt, roll, and from
 the second level the centre; H stays physical) and, for a final polish at the finest level,
 a free 8-parameter compositional homography update. Homographies are H_field_to_image of the
-full-resolution frame; each level works on a resized copy and scales H accordingly.
+full-resolution frame in continuous pixel coordinates (pixel i covers [i, i+1), as the
+metrics and the principal point w/2 assume); each level works on a resized copy and scales H
+accordingly.
 """
 from __future__ import annotations
 
@@ -61,8 +63,10 @@ class RefineConfig:
     """Observed edge pixels kept per level (evenly subsampled) for the backward term."""
     inlier_px: float = 3.0
     """A point within this distance (px at 1280 width) counts as aligned."""
-    backward_weight: float = 1.0
-    """Weight of the backward term relative to the forward term."""
+    backward_weight: tuple[float, ...] = (1.0, 1.0, 0.1)
+    """Weight of the backward term relative to the forward term at each level (the finest
+    level and the polish rely on the exact forward term: the backward term's top-down map,
+    at 5 cm, is coarser than a pixel in zoomed views)."""
     free_center: bool = True
     """Let the camera centre move after the coarsest level (where only f, pan, tilt and roll
     move)."""
@@ -75,7 +79,7 @@ class DistanceLevel:
     scale: float           # level px per full-res px
     size: tuple[int, int]  # (w, h) level px
     maps: np.ndarray       # (h, w, 3) float32: truncated distance (level px), d/dx, d/dy
-    edge_px: np.ndarray    # (M, 3) homogeneous observed edge pixels, level px
+    edge_px: np.ndarray    # (M, 3) homogeneous observed edge pixel centres, level px
     truncation: float      # level px
 
 
@@ -110,7 +114,7 @@ def observe(edges: np.ndarray, config: RefineConfig = RefineConfig()) -> list[Di
                           cv2.Sobel(dist, cv2.CV_32F, 0, 1, ksize=3, scale=0.125)])
         ys, xs = np.nonzero(binary)
         step = max(1, len(xs) // config.max_observed_points)
-        pts = np.stack([xs[::step], ys[::step], np.ones(len(xs[::step]))], axis=1)
+        pts = np.stack([xs[::step] + 0.5, ys[::step] + 0.5, np.ones(len(xs[::step]))], axis=1)
         levels.append(DistanceLevel(lw / w, (lw, lh), maps, pts.astype(np.float64), trunc))
     return levels
 
@@ -174,10 +178,12 @@ class _LevelProblem:
     """Batched robust residuals at one pyramid level for level homographies M (B, 3, 3)
     (field metres -> level px), with Jacobians w.r.t. vec(M)."""
 
-    def __init__(self, level: DistanceLevel, model: TemplateModel, config: RefineConfig):
+    def __init__(self, level: DistanceLevel, model: TemplateModel, config: RefineConfig,
+                 index: int):
         self.level, self.model, self.config = level, model, config
         self.sigma2 = (level.truncation / 3.0) ** 2
-        stride = max(1, round(config.level_widths[-1] / level.size[0]))
+        self.backward_weight = config.backward_weight[index]
+        stride = max(1, round(config.level_widths[-1] / config.level_widths[index]))
         self.points = model.points[::stride]
         self.owner = model.owner[::stride]
         self.n_reference: np.ndarray | None = None
@@ -199,10 +205,11 @@ class _LevelProblem:
         with np.errstate(divide="ignore", invalid="ignore"):
             u = q[..., :2] / q[..., 2:3]
         w, h = lv.size
-        inside = (q[..., 2] > 1e-12) & (u[..., 0] >= 0) & (u[..., 0] <= w - 1) & \
-            (u[..., 1] >= 0) & (u[..., 1] <= h - 1)
-        u = np.where(inside[..., None], u, 0.0)
-        sf = _sample(lv.maps, u[..., 0], u[..., 1])
+        # continuous pixel coordinates (pixel i covers [i, i+1)); maps are sampled at indices
+        inside = (q[..., 2] > 1e-12) & (u[..., 0] >= 0.5) & (u[..., 0] <= w - 0.5) & \
+            (u[..., 1] >= 0.5) & (u[..., 1] <= h - 0.5)
+        u = np.where(inside[..., None], u, 0.5)
+        sf = _sample(lv.maps, u[..., 0] - 0.5, u[..., 1] - 0.5)
         rf = np.where(inside, sf[..., 0], t)
         # backward: observed edge pixels onto the field, distance to the nearest marking
         y = lv.edge_px @ m_inv.transpose(0, 2, 1)
@@ -245,12 +252,12 @@ class _LevelProblem:
             np.maximum(n_ref, 1)
         f = np.where(n_in >= 8, f, 1.0)
         b = self._rho(res["rb"]).mean(1) if res["rb"].shape[1] else np.ones(len(f))
-        wb = self.config.backward_weight
+        wb = self.backward_weight
         return (f + wb * b) / (1 + wb)
 
     def normal_equations(self, res: dict, dm_dp: np.ndarray):
         """J^T W J (B, P, P) and J^T W r (B, P) for parameters with dvec(M)/dp (B, 9, P)."""
-        t, s2, wb = self.level.truncation, self.sigma2, self.config.backward_weight
+        t, s2, wb = self.level.truncation, self.sigma2, self.backward_weight
         rf, rb = res["rf"], res["rb"]
         # forward: d r / d m_ij = (grad . dproject(q))_i p_j
         q = self.points @ res["m"].transpose(0, 2, 1)
@@ -379,7 +386,7 @@ def refine_level(levels: list[DistanceLevel], template: FieldTemplate, cams: lis
                  ) -> tuple[list[PTZCamera], np.ndarray]:
     """Refine cameras (all at once) at pyramid level ``index``; returns them and their costs."""
     level = levels[index]
-    prob = _LevelProblem(level, template_model(template, config.point_spacing_m), config)
+    prob = _LevelProblem(level, template_model(template, config.point_spacing_m), config, index)
     free = config.free_center and index > 0
     centers = np.array([c.center for c in cams])
     to_m, dm_dp = _camera_fns(centers, cams[0].image_size, cams[0].base_tilt, level.scale)
@@ -394,7 +401,7 @@ def evaluate(levels: list[DistanceLevel], template: FieldTemplate, hs: np.ndarra
              index: int = 0, config: RefineConfig = RefineConfig()) -> np.ndarray:
     """Robust alignment cost (B,) of full-res homographies (B, 3, 3) at one level, unrefined."""
     level = levels[index]
-    prob = _LevelProblem(level, template_model(template, config.point_spacing_m), config)
+    prob = _LevelProblem(level, template_model(template, config.point_spacing_m), config, index)
     return prob.cost(prob.residuals(np.diag([level.scale, level.scale, 1.0]) @ hs))
 
 
@@ -412,7 +419,7 @@ def refine(levels: list[DistanceLevel], template: FieldTemplate, cams: list[PTZC
     cam = cams[0]
     finest = levels[-1]
     model = template_model(template, config.point_spacing_m)
-    prob = _LevelProblem(finest, model, config)
+    prob = _LevelProblem(finest, model, config, len(levels) - 1)
     s = np.diag([finest.scale, finest.scale, 1.0])
     m = (s @ cam.homography)[None]
     if config.polish_iterations:

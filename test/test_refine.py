@@ -1,0 +1,115 @@
+"""LK refinement on truncated distance images: recovers known perturbations, is robust to
+occlusion and clutter, and reports alignment quality honestly."""
+import numpy as np
+import pytest
+
+from sportscal_core.camera import PTZCamera
+from sportscal_core.engine import render_edges
+from sportscal_core.fields import load_template
+from sportscal_core.metrics import iou_part
+from sportscal_core.prior import load_prior
+from sportscal_core.refine import RefineConfig, evaluate, observe, refine
+
+SIZE = (1280, 720)
+TEMPLATE = load_template("soccer")
+RECT = (0.0, 0.0, TEMPLATE.length, TEMPLATE.width)
+
+
+def informative_cameras(n: int, seed: int) -> list[PTZCamera]:
+    """Prior cameras whose view shows plenty of markings."""
+    cams = load_prior("worldcup").sample(20 * n, seed=seed)
+    out = []
+    for i in range(len(cams)):
+        e = render_edges(cams[i].homography, TEMPLATE, (320, 180))
+        if (e > 128).sum() > 400:
+            out.append(cams[i])
+        if len(out) == n:
+            break
+    return out
+
+
+def perturbed(cam: PTZCamera, rng: np.random.Generator, k: float = 0.5) -> PTZCamera:
+    return PTZCamera(cam.focal_length * (1 + 0.05 * k * rng.normal()),
+                     cam.pan + np.radians(k * rng.normal()),
+                     cam.tilt + np.radians(0.5 * k * rng.normal()),
+                     cam.center + np.array([1.0, 2.0, 0.5]) * k * rng.normal(size=3), SIZE)
+
+
+@pytest.fixture(scope="module")
+def cameras():
+    return informative_cameras(12, seed=11)
+
+
+def test_refinement_recovers_known_perturbations(cameras):
+    rng = np.random.default_rng(0)
+    before, after, camera_iou = [], [], []
+    for cam in cameras:
+        edges = render_edges(cam.homography, TEMPLATE, SIZE, line_width_px=4)
+        start = perturbed(cam, rng)
+        a = refine(observe(edges), TEMPLATE, [start])
+        before.append(iou_part(start.homography, cam.homography, SIZE, RECT))
+        after.append(iou_part(a.homography, cam.homography, SIZE, RECT))
+        camera_iou.append(iou_part(a.camera.homography, a.homography, SIZE, RECT))
+    assert np.mean(after) > 0.97 > np.mean(before)
+    assert np.median(after) > 0.995
+    # the physical camera and the polished homography agree
+    assert np.median(camera_iou) > 0.995
+
+
+def test_exact_start_stays_put_and_scores_perfect(cameras):
+    cam = cameras[0]
+    edges = render_edges(cam.homography, TEMPLATE, SIZE, line_width_px=4)
+    a = refine(observe(edges), TEMPLATE, [cam])
+    assert iou_part(a.homography, cam.homography, SIZE, RECT) > 0.995
+    assert a.precision > 0.95 and a.recall > 0.8 and a.structure >= 3
+    assert a.cost < 0.05
+
+
+def test_robust_to_occlusion_and_clutter(cameras):
+    rng = np.random.default_rng(1)
+    good = 0
+    for cam in cameras[:8]:
+        edges = render_edges(cam.homography, TEMPLATE, SIZE, line_width_px=4)
+        for _ in range(12):  # players and gaps: black blobs over the markings
+            x, y = rng.integers(0, SIZE[0]), rng.integers(0, SIZE[1])
+            edges[max(0, y - 40):y + 40, max(0, x - 15):x + 15] = 0
+        for _ in range(6):   # clutter: ad-board-like bright strokes
+            x, y = rng.integers(0, SIZE[0] - 200), rng.integers(0, SIZE[1] - 5)
+            edges[y:y + 3, x:x + 200] = 255
+        a = refine(observe(edges), TEMPLATE, [perturbed(cam, rng)])
+        good += iou_part(a.homography, cam.homography, SIZE, RECT) > 0.95
+    assert good >= 7  # of 8
+
+
+def test_multi_start_keeps_the_best_candidate(cameras):
+    cam = cameras[1]
+    edges = render_edges(cam.homography, TEMPLATE, SIZE, line_width_px=4)
+    wrong = PTZCamera(cam.focal_length, cam.pan + np.radians(25), cam.tilt, cam.center, SIZE)
+    levels = observe(edges)
+    a = refine(levels, TEMPLATE, [wrong, perturbed(cam, np.random.default_rng(2), 0.3)])
+    assert iou_part(a.homography, cam.homography, SIZE, RECT) > 0.99
+    costs = evaluate(levels, TEMPLATE, np.stack([wrong.homography, cam.homography]))
+    assert costs[1] < 0.1 < costs[0]
+
+
+def test_wrong_pose_scores_low_quality(cameras):
+    cam = cameras[2]
+    edges = render_edges(cam.homography, TEMPLATE, SIZE, line_width_px=4)
+    far = PTZCamera(cam.focal_length, cam.pan + np.radians(40), cam.tilt - np.radians(5),
+                    cam.center, SIZE)
+    a = refine(observe(edges), TEMPLATE, [far], RefineConfig(iterations=(1, 1, 1),
+                                                              polish_iterations=0))
+    assert a.precision < 0.5 or a.recall < 0.5
+
+
+def test_blank_and_bad_edge_images():
+    levels = observe(np.zeros((720, 1280), np.uint8))
+    cam = PTZCamera(3000.0, 0.0, np.radians(-10), [52, -45, 17], SIZE)
+    a = refine(levels, TEMPLATE, [cam])
+    assert a.recall == 0 and a.precision == 0 and a.cost >= 0.9
+    for bad in (np.zeros((0, 0), np.uint8), np.zeros((10, 10), np.float32),
+                np.zeros((10, 10, 3), np.uint8)):
+        with pytest.raises(ValueError):
+            observe(bad)
+    with pytest.raises(ValueError):
+        refine(levels, TEMPLATE, [])
