@@ -59,14 +59,12 @@ class RefineConfig:
     point_spacing_m: float = 0.5
     """Spacing of template marking points on the field (finest level; coarser levels use
     proportionally fewer)."""
-    max_observed_points: int = 800
-    """Observed edge pixels kept per level (evenly subsampled) for the backward term."""
+    max_observed_points: tuple[int, ...] = (250, 500, 800)
+    """Observed edge pixels kept at each level (evenly subsampled) for the backward term."""
     inlier_px: float = 3.0
     """A point within this distance (px at 1280 width) counts as aligned."""
-    backward_weight: tuple[float, ...] = (1.0, 1.0, 0.1)
-    """Weight of the backward term relative to the forward term at each level (the finest
-    level and the polish rely on the exact forward term: the backward term's top-down map,
-    at 5 cm, is coarser than a pixel in zoomed views)."""
+    backward_weight: float = 1.0
+    """Weight of the backward term relative to the forward term."""
     free_center: bool = True
     """Let the camera centre move after the coarsest level (where only f, pan, tilt and roll
     move)."""
@@ -103,7 +101,8 @@ def observe(edges: np.ndarray, config: RefineConfig = RefineConfig()) -> list[Di
                          f"{edges.shape}")
     h, w = edges.shape
     levels = []
-    for lw, trunc_full in zip(config.level_widths, config.truncation_px):
+    for lw, trunc_full, n_obs in zip(config.level_widths, config.truncation_px,
+                                     config.max_observed_points):
         lw = min(lw, w)
         lh = max(1, round(h * lw / w))
         small = edges if lw == w else cv2.resize(edges, (lw, lh), interpolation=cv2.INTER_AREA)
@@ -113,7 +112,7 @@ def observe(edges: np.ndarray, config: RefineConfig = RefineConfig()) -> list[Di
         maps = cv2.merge([dist, cv2.Sobel(dist, cv2.CV_32F, 1, 0, ksize=3, scale=0.125),
                           cv2.Sobel(dist, cv2.CV_32F, 0, 1, ksize=3, scale=0.125)])
         ys, xs = np.nonzero(binary)
-        step = max(1, len(xs) // config.max_observed_points)
+        step = max(1, -(-len(xs) // n_obs))
         pts = np.stack([xs[::step] + 0.5, ys[::step] + 0.5, np.ones(len(xs[::step]))], axis=1)
         levels.append(DistanceLevel(lw / w, (lw, lh), maps, pts.astype(np.float64), trunc))
     return levels
@@ -182,7 +181,7 @@ class _LevelProblem:
                  index: int):
         self.level, self.model, self.config = level, model, config
         self.sigma2 = (level.truncation / 3.0) ** 2
-        self.backward_weight = config.backward_weight[index]
+        self.backward_weight = config.backward_weight
         stride = max(1, round(config.level_widths[-1] / config.level_widths[index]))
         self.points = model.points[::stride]
         self.owner = model.owner[::stride]

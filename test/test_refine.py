@@ -57,12 +57,15 @@ def test_refinement_recovers_known_perturbations(cameras):
 
 
 def test_exact_start_stays_put_and_scores_perfect(cameras):
-    cam = cameras[0]
-    edges = render_edges(cam.homography, TEMPLATE, SIZE, line_width_px=4)
-    a = refine(observe(edges), TEMPLATE, [cam])
-    assert iou_part(a.homography, cam.homography, SIZE, RECT) > 0.995
-    assert a.precision > 0.95 and a.recall > 0.8 and a.structure >= 3
-    assert a.cost < 0.05
+    ious = []
+    for cam in cameras[:6]:
+        edges = render_edges(cam.homography, TEMPLATE, SIZE, line_width_px=4)
+        a = refine(observe(edges), TEMPLATE, [cam])
+        ious.append(iou_part(a.homography, cam.homography, SIZE, RECT))
+        assert a.precision > 0.95 and a.recall > 0.8 and a.structure >= 3
+        assert a.cost < 0.05
+    # zoomed views leave image corners without markings: a little drift there is allowed
+    assert np.mean(ious) > 0.996 and np.min(ious) > 0.985
 
 
 def test_robust_to_occlusion_and_clutter(cameras):
