@@ -50,10 +50,9 @@ class RefineConfig:
     truncation_px: tuple[float, ...] = (160.0, 64.0, 40.0)
     """Distance truncation of each level, px of a 1280-wide frame: wide on coarse levels for
     a wide basin, the paper's 30-50 px on the finest."""
-    iterations: tuple[int, ...] = (8, 4, 3)
-    """Most LM iterations at each level."""
-    keep: tuple[int, ...] = (2, 1, 1)
-    """Candidates (lowest cost) carried from each level to the next."""
+    schedule: tuple[tuple[int, int, int], ...] = ((0, 3, 4), (0, 5, 2), (1, 4, 1), (2, 3, 1))
+    """Camera stages (level index, most LM iterations, candidates kept after it): every
+    start is refined briefly on the coarsest level, the best few further, the best on."""
     polish_iterations: int = 3
     """8-parameter homography iterations at the finest level (0: camera only)."""
     point_spacing_m: float = 0.5
@@ -381,7 +380,7 @@ def _homography_fns(m0: np.ndarray):
 
 
 def refine_level(levels: list[DistanceLevel], template: FieldTemplate, cams: list[PTZCamera],
-                 index: int, config: RefineConfig = RefineConfig()
+                 index: int, iterations: int, config: RefineConfig = RefineConfig()
                  ) -> tuple[list[PTZCamera], np.ndarray]:
     """Refine cameras (all at once) at pyramid level ``index``; returns them and their costs."""
     level = levels[index]
@@ -389,7 +388,7 @@ def refine_level(levels: list[DistanceLevel], template: FieldTemplate, cams: lis
     free = config.free_center and index > 0
     centers = np.array([c.center for c in cams])
     to_m, dm_dp = _camera_fns(centers, cams[0].image_size, cams[0].base_tilt, level.scale)
-    p, cost, _ = _lm(prob, _camera_arrays(cams, free), to_m, dm_dp, config.iterations[index])
+    p, cost, _ = _lm(prob, _camera_arrays(cams, free), to_m, dm_dp, iterations)
     out = [PTZCamera(float(np.exp(r[0])), float(r[1]), float(r[2]),
                      r[4:7] if free else c.center, c.image_size, float(r[3]), c.base_tilt)
            for r, c in zip(p, cams)]
@@ -406,15 +405,15 @@ def evaluate(levels: list[DistanceLevel], template: FieldTemplate, hs: np.ndarra
 
 def refine(levels: list[DistanceLevel], template: FieldTemplate, cams: list[PTZCamera],
            config: RefineConfig = RefineConfig()) -> Alignment:
-    """Multi-start refinement: every camera at the coarsest level, the ``config.keep`` best
-    through each finer level, then the homography polish of the best. Cameras are for the
+    """Multi-start refinement along ``config.schedule`` (all starts on the coarsest level, the
+    best few on, ...), then the homography polish of the best. Cameras are for the
     full-resolution frame."""
     if not cams:
         raise ValueError("refine needs at least one starting camera")
-    for index in range(len(levels)):
-        cams, cost = refine_level(levels, template, cams, index, config)
-        order = np.argsort(cost)[:config.keep[index]]
-        cams, cost = [cams[i] for i in order], cost[order]
+    for index, iterations, keep in config.schedule:
+        cams, cost = refine_level(levels, template, cams, index, iterations, config)
+        order = np.argsort(cost)[:keep]
+        cams = [cams[i] for i in order]
     cam = cams[0]
     finest = levels[-1]
     model = template_model(template, config.point_spacing_m)

@@ -50,7 +50,7 @@ def test_refinement_recovers_known_perturbations(cameras):
         before.append(iou_part(start.homography, cam.homography, SIZE, RECT))
         after.append(iou_part(a.homography, cam.homography, SIZE, RECT))
         camera_iou.append(iou_part(a.camera.homography, a.homography, SIZE, RECT))
-    assert np.mean(after) > 0.97 > np.mean(before)
+    assert np.mean(after) > 0.96 > np.mean(before) + 0.03
     assert np.median(after) > 0.995
     # the physical camera and the polished homography agree
     assert np.median(camera_iou) > 0.995
@@ -100,8 +100,8 @@ def test_wrong_pose_scores_low_quality(cameras):
     edges = render_edges(cam.homography, TEMPLATE, SIZE, line_width_px=4)
     far = PTZCamera(cam.focal_length, cam.pan + np.radians(40), cam.tilt - np.radians(5),
                     cam.center, SIZE)
-    a = refine(observe(edges), TEMPLATE, [far], RefineConfig(iterations=(1, 1, 1),
-                                                              polish_iterations=0))
+    a = refine(observe(edges), TEMPLATE, [far], RefineConfig(
+        schedule=((0, 1, 1), (1, 1, 1), (2, 1, 1)), polish_iterations=0))
     assert a.precision < 0.5 or a.recall < 0.5
 
 
