@@ -8,12 +8,13 @@ observed edge (precision) and of observed edge pixels on the model (recall).
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
 from .camera import PTZCamera
 from .database import FeatureDatabase
+from .detect import MarkingDetector
 from .features import EdgeFeature
 from .fields import FieldTemplate
 from .refine import Alignment, RefineConfig, observe, refine
@@ -64,13 +65,17 @@ def confidence_from_alignment(a: Alignment) -> float:
 class Calibrator:
     """Calibrates edge images of one sport against a feature-pose database.
 
-    Holds the loaded database, feature network and template, so nothing is reloaded per frame.
+    Holds the loaded database, feature network, template and (for RGB frames) the marking
+    detector, so nothing is reloaded per frame.
     """
 
     def __init__(self, database: FeatureDatabase, feature: EdgeFeature,
-                 template: FieldTemplate, config: CalibratorConfig = CalibratorConfig()):
+                 template: FieldTemplate, config: CalibratorConfig = CalibratorConfig(),
+                 detector: MarkingDetector | None = None):
         self.database, self.feature, self.template, self.config = \
             database, feature, template, config
+        self.detector = detector
+        self.sport = database.sport
         self._cameras = database.camera_batch()
 
     def candidates(self, edges: np.ndarray, image_size: tuple[int, int]) -> list[PTZCamera]:
@@ -110,3 +115,13 @@ class Calibrator:
                   "refine": 1e3 * (t3 - t2), "total": 1e3 * (t3 - t0)}
         return CameraEstimate(ok, reason, conf, best.homography,
                               best.camera, best.precision, best.recall, timing)
+
+    def calibrate_frame(self, image: np.ndarray) -> CameraEstimate:
+        """Detect the markings of a frame ((h, w, 3) BGR or (h, w) mono uint8), then calibrate."""
+        if self.detector is None:
+            raise ValueError("this calibrator has no marking detector: give edge images")
+        detection = self.detector.detect(image)
+        est = self.calibrate(detection.edges)
+        timing = {"detect": detection.timing_ms.get("total", 0.0), **est.timing_ms}
+        timing["total"] = timing["detect"] + est.timing_ms.get("total", 0.0)
+        return replace(est, timing_ms=timing)

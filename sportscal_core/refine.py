@@ -430,3 +430,18 @@ def refine(levels: list[DistanceLevel], template: FieldTemplate, cams: list[PTZC
     h = np.linalg.inv(s) @ m[0]
     return Alignment(h / np.linalg.norm(h), cam, float(precision[0]), float(recall[0]),
                      float(prob.cost(res)[0]), int(n_vis[0]), int(structure[0]))
+
+
+def visible_structure(template: FieldTemplate, h_full: np.ndarray, image_size: tuple[int, int],
+                      min_points: int = 6, spacing_m: float = 0.5) -> int:
+    """What the markings in view pin down (1 per straight line, 2 per curve with at least
+    ``min_points`` marking points inside the image): below about 3 a single image cannot
+    determine the camera."""
+    model = template_model(template, spacing_m)
+    q = model.points @ np.asarray(h_full, dtype=np.float64).T
+    with np.errstate(divide="ignore", invalid="ignore"):
+        u = q[:, :2] / q[:, 2:3]
+    w, h = image_size
+    inside = (q[:, 2] > 1e-12) & (u[:, 0] >= 0) & (u[:, 0] <= w) & (u[:, 1] >= 0) & (u[:, 1] <= h)
+    counts = np.bincount(model.owner[inside], minlength=len(model.structure))
+    return int(((counts >= min_points) * model.structure).sum())

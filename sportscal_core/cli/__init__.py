@@ -9,9 +9,9 @@ import argparse
 import sys
 from collections.abc import Sequence
 
-from . import bench, demo, render
+from . import bench, build_db, calibrate, demo, detect, render, train_features
 
-COMMANDS = (render, bench, demo)
+COMMANDS = (render, detect, calibrate, bench, demo, train_features, build_db)
 """Subcommand modules, in --help order."""
 
 

@@ -3,9 +3,9 @@ from __future__ import annotations
 
 import argparse
 
-from ..bench import render
+from ..bench import render, synthetic, timing, worldcup
 
-BENCHES = {"render": render}
+BENCHES = {"render": render, "synthetic": synthetic, "worldcup": worldcup, "timing": timing}
 """Benchmark modules by name; each has ``add_arguments(parser)``, ``run(args)`` and a docstring."""
 
 

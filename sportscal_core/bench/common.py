@@ -1,0 +1,52 @@
+"""Shared pieces of the benchmarks: the calibrator under test, synthetic frames, summaries.
+
+Every bench calibrates through :class:`~sportscal_core.pipeline.Calibrator`, the same code
+path as ``sportscal calibrate``."""
+from __future__ import annotations
+
+import argparse
+
+import numpy as np
+
+from ..camera import ImageSize
+from ..engine import render_edges
+from ..features.training import augment_edges
+from ..fields import FieldTemplate
+
+FRAME_SIZE: ImageSize = (1280, 720)
+EDGE_WIDTH_PX = 4
+"""Line width of synthetic 1280x720 edge images (a detector's output is ~3-6 px wide)."""
+
+
+def add_common_arguments(p: argparse.ArgumentParser) -> None:
+    """--sport, --feature, --seed and --out options shared by the accuracy benches."""
+    p.add_argument("--feature", default="deep", help="deep | hog | weights.pt")
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--out", default="results/bench", help="folder for plots and tables")
+
+
+def synthetic_edges(h: np.ndarray, template: FieldTemplate, corrupt: bool = False,
+                    rng: np.random.Generator | None = None, strength: float = 3.0) -> np.ndarray:
+    """A 1280x720 edge image of a homography, optionally with occlusions, dropped stretches
+    and clutter (the feature training's corruption, ``strength`` times as often)."""
+    edges = render_edges(h, template, FRAME_SIZE, line_width_px=EDGE_WIDTH_PX)
+    if corrupt:
+        augment_edges(edges, rng if rng is not None else np.random.default_rng(0), strength)
+    return edges
+
+
+def stats(values: np.ndarray) -> str:
+    """``mean / median / std`` in percent."""
+    v = np.asarray(values, dtype=np.float64)
+    if v.size == 0:
+        return "   n/a"
+    return f"{100 * v.mean():6.2f} / {100 * np.median(v):6.2f} / {100 * v.std():5.2f}"
+
+
+def timing_table(timings: list[dict]) -> list[str]:
+    """Median and p95 per stage (ms) over frames."""
+    lines = [f"{'stage':>10} {'median ms':>10} {'p95 ms':>8}"]
+    for k in timings[0] if timings else []:
+        v = np.array([t[k] for t in timings if k in t])
+        lines.append(f"{k:>10} {np.median(v):10.2f} {np.percentile(v, 95):8.2f}")
+    return lines

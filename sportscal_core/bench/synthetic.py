@@ -1,0 +1,135 @@
+"""The paper's synthetic experiment: a database at the venue's mean camera position, test
+cameras displaced by |d| up to 10 m, IoU_part against |d| for retrieval alone and refined.
+
+Prints a table per 1 m bin of |d| (all test frames, and the informative ones whose view
+determines a camera: at least 3 aligned markings, 1 per line and 2 per curve) and writes a
+PNG plot like the paper's Fig. 4.
+"""
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import time
+from pathlib import Path
+
+import cv2
+import numpy as np
+
+from ..database import build_database
+from ..features import load_feature
+from ..fields import available_sports, load_template
+from ..metrics import iou_part
+from ..pipeline import Calibrator
+from ..prior import DEFAULT_PRIOR, load_prior
+from ..refine import visible_structure
+from .common import FRAME_SIZE, add_common_arguments, stats, synthetic_edges, timing_table
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--sport", default="soccer", choices=available_sports())
+    p.add_argument("--prior", help="venue prior (default: the sport's)")
+    p.add_argument("--db-size", type=int, default=10_000, help="database poses (default 10000)")
+    p.add_argument("--n", type=int, default=1000, help="test cameras (default 1000)")
+    p.add_argument("--max-distance", type=float, default=10.0, help="largest |d|, m")
+    add_common_arguments(p)
+
+
+def displaced_cameras(prior, n: int, max_distance: float, seed: int):
+    """Test cameras from the prior with centres at mean + d, |d| ~ U(0, max), random
+    direction (kept above the ground); returns (cameras, |d|)."""
+    rng = np.random.default_rng(seed)
+    cams = prior.sample(n, seed=seed + 1)
+    direction = rng.normal(size=(n, 3))
+    direction /= np.linalg.norm(direction, axis=1, keepdims=True)
+    dist = rng.uniform(0, max_distance, n)
+    center = prior.center_mean + direction * dist[:, None]
+    center[:, 2] = np.maximum(center[:, 2], 2.0)
+    return dataclasses.replace(cams, center=center), np.linalg.norm(center - prior.center_mean,
+                                                                     axis=1)
+
+
+def run(args: argparse.Namespace) -> int:
+    prior = load_prior(args.prior or DEFAULT_PRIOR[args.sport])
+    template = load_template(args.sport)
+    feature = load_feature(args.feature, args.sport)
+    rect = (0.0, 0.0, template.length, template.width)
+    t0 = time.perf_counter()
+    at_mean = dataclasses.replace(prior, center_std=np.zeros(3))
+    db = build_database(feature, at_mean, template, args.db_size, args.seed, progress=True)
+    print(f"database: {len(db)} poses at the mean centre {np.round(prior.center_mean, 2)} m "
+          f"({args.sport}, prior {prior.name}, feature {feature.name}), built in "
+          f"{time.perf_counter() - t0:.1f} s")
+    cal = Calibrator(db, feature, template)
+    cams, dist = displaced_cameras(prior, args.n, args.max_distance, args.seed + 7)
+    rows, timings = [], []
+    for i in range(len(cams)):
+        h_true = cams[i].homography
+        edges = synthetic_edges(h_true, template)
+        informative = visible_structure(template, h_true, FRAME_SIZE) >= 3
+        retrieved = cal.candidates(edges, FRAME_SIZE)[0].homography
+        est = cal.calibrate(edges)
+        refined = iou_part(est.homography, h_true, FRAME_SIZE, rect) \
+            if est.homography is not None else 0.0
+        rows.append((dist[i], informative, iou_part(retrieved, h_true, FRAME_SIZE, rect),
+                     refined, est.ok))
+        timings.append(est.timing_ms)
+    r = np.array(rows, dtype=np.float64)
+    d, info, ret, ref, ok = r.T
+    info, ok = info > 0, ok > 0
+    print(f"test cameras: {len(r)} ({info.sum()} informative), |d| uniform in 0..."
+          f"{args.max_distance:g} m; IoU_part in % as mean / median / std")
+    print(f"{'|d| m':>7} {'n':>4} {'retrieval (all)':>23} {'refined (all)':>23} "
+          f"{'refined (informative)':>23} {'ok %':>6}")
+    edges_bins = np.arange(0, np.ceil(args.max_distance) + 1)
+    for lo, hi in zip(edges_bins[:-1], edges_bins[1:]):
+        m = (d >= lo) & (d < hi)
+        print(f"{lo:3.0f}-{hi:<3.0f} {m.sum():4d} {stats(ret[m]):>23} {stats(ref[m]):>23} "
+              f"{stats(ref[m & info]):>23} {100 * ok[m].mean() if m.any() else 0:6.1f}")
+    for lo, hi in ((0, 5), (0, args.max_distance), (9, 10)):
+        m = (d >= lo) & (d <= hi)
+        print(f"|d| {lo:g}-{hi:g} m: retrieval {stats(ret[m])}, refined {stats(ref[m])}, "
+              f"refined informative {stats(ref[m & info])}, ok {100 * ok[m].mean():.1f} %, "
+              f"IoU of ok frames {stats(ref[m & ok])}")
+    print("\n".join(timing_table(timings)))
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    png = out / f"synthetic_{args.sport}_{feature.name}.png"
+    cv2.imwrite(str(png), plot_bins(d, ret, ref, edges_bins))
+    print(f"plot: {png}")
+    return 0
+
+
+def plot_bins(d: np.ndarray, ret: np.ndarray, ref: np.ndarray, bins: np.ndarray) -> np.ndarray:
+    """A Fig.-4-style plot (mean +- std of IoU_part per |d| bin; blue retrieval, red
+    refined) drawn with OpenCV."""
+    w, h, m = 640, 400, 50
+    img = np.full((h, w, 3), 255, np.uint8)
+    cv2.rectangle(img, (m, m // 2), (w - m // 2, h - m), (0, 0, 0), 1)
+
+    def xy(x: float, y: float) -> tuple[int, int]:
+        return (int(m + (w - 1.5 * m) * x / bins[-1]),
+                int(h - m - (h - 1.5 * m) * max(y - 0.5, 0.0) / 0.5))
+
+    for y in (0.5, 0.6, 0.7, 0.8, 0.9, 1.0):
+        cv2.putText(img, f"{y:.1f}", (5, xy(0, y)[1] + 4), cv2.FONT_HERSHEY_SIMPLEX, 0.4,
+                    (0, 0, 0), 1)
+    for x in bins:
+        cv2.putText(img, f"{x:g}", (xy(x, 0.5)[0] - 4, h - m + 15), cv2.FONT_HERSHEY_SIMPLEX,
+                    0.4, (0, 0, 0), 1)
+    cv2.putText(img, "camera distance |d| (m)", (w // 2 - 80, h - 10), cv2.FONT_HERSHEY_SIMPLEX,
+                0.5, (0, 0, 0), 1)
+    cv2.putText(img, "IoU_part: blue retrieval, red refined", (m + 10, m), cv2.FONT_HERSHEY_SIMPLEX,
+                0.5, (0, 0, 0), 1)
+    centres = 0.5 * (bins[:-1] + bins[1:])
+    for values, color, off in ((ret, (255, 0, 0), -0.08), (ref, (0, 0, 255), 0.08)):
+        pts = []
+        for c, lo, hi in zip(centres, bins[:-1], bins[1:]):
+            v = values[(d >= lo) & (d < hi)]
+            if v.size == 0:
+                continue
+            mean, std = v.mean(), v.std()
+            cv2.line(img, xy(c + off, mean - std), xy(c + off, min(mean + std, 1.0)), color, 1)
+            pts.append(xy(c + off, mean))
+        if len(pts) > 1:
+            cv2.polylines(img, [np.array(pts, np.int32)], False, color, 2, cv2.LINE_AA)
+    return img

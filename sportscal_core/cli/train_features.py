@@ -1,0 +1,75 @@
+"""``sportscal train-features``: train the siamese edge-feature network on synthetic pairs."""
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+from ..fields import available_sports
+
+
+def add_parser(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser("train-features", help="train the siamese edge feature (CPU)",
+                       description="Train the siamese edge-feature network (Chen & Little, "
+                                   "Sec. III-B) on edge-image pairs rendered on the fly from a "
+                                   "venue prior. Seeded and resumable (checkpoint <out>.ckpt).")
+    p.add_argument("--sport", default="soccer", choices=available_sports())
+    p.add_argument("--prior", help="venue prior name or YAML (default: the sport's bundled one)")
+    p.add_argument("--out", required=True, help="weights file to write (.pt)")
+    p.add_argument("--steps", type=int, default=6000, help="optimiser steps (default 6000)")
+    p.add_argument("--batch", type=int, default=64, help="pairs per step (default 64)")
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--lr", type=float, default=1e-3, help="Adam learning rate (cosine decay)")
+    p.add_argument("--center-jitter", type=float, default=0.25,
+                   help="std of the partner camera's centre offset, in prior stds (0.25)")
+    p.add_argument("--no-augment", action="store_true", help="train on clean renderings only")
+    p.add_argument("--threads", type=int, default=2, help="torch CPU threads (default 2)")
+    p.add_argument("--resume", action="store_true",
+                   help="continue from <out>.ckpt when it exists (same options, --steps may grow)")
+    p.add_argument("--check", type=int, default=0, metavar="N",
+                   help="afterwards, retrieval check with an N-pose database and 500 queries")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.set_defaults(run=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    import torch
+
+    from ..fields import load_template
+    from ..features.training import TrainConfig, train_siamese
+    from ..prior import DEFAULT_PRIOR, load_prior
+
+    if args.steps < 1 or args.batch < 2:
+        raise ValueError("--steps must be >= 1 and --batch >= 2")
+    if args.threads < 1:
+        raise ValueError("--threads must be >= 1")
+    out = Path(args.out)
+    if out.suffix not in (".pt", ".pth"):
+        raise ValueError(f"--out {out}: use a .pt file name")
+    torch.set_num_threads(args.threads)
+    prior_name = args.prior or DEFAULT_PRIOR.get(args.sport, args.sport)
+    prior = load_prior(prior_name)
+    if prior.sport != args.sport:
+        raise ValueError(f"prior {prior.name!r} is for {prior.sport}, not {args.sport}")
+    template = load_template(args.sport)
+    cfg = TrainConfig(sport=args.sport, prior=prior.name, steps=args.steps, batch=args.batch,
+                      seed=args.seed, lr=args.lr, center_jitter=args.center_jitter,
+                      augment=not args.no_augment)
+    log = (lambda m: print(m, file=sys.stderr)) if not args.quiet else None
+    res = train_siamese(out, cfg, prior, template, resume=args.resume,
+                        progress=not args.quiet, log=log)
+    print(f"wrote {out}: {res.steps} steps x {args.batch} pairs, final loss "
+          f"{res.final_loss:.4f} (validation {res.val_loss:.4f}; mean D similar "
+          f"{res.val_pos_dist:.3f}, dissimilar {res.val_neg_dist:.3f}), "
+          f"{res.total_wall_s:.0f} s")
+    if args.check:
+        from ..database import retrieval_check
+        from ..features import load_siamese
+
+        feature = load_siamese(out)
+        for augment in (False, True):
+            r = retrieval_check(feature, prior, template, db_size=args.check, n_query=500,
+                                augment=augment)
+            print(json.dumps(r))
+    return 0

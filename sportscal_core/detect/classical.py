@@ -1,0 +1,383 @@
+"""Classical (weight-free) field-marking detector: colour segmentation + ridge filter.
+
+The baseline for the paper's two-stage detector (Sec. 3.3: segment the playing surface first so
+that ad boards and the crowd cannot produce markings, then find the markings on it).  No weights,
+a few milliseconds per 1280x720 frame on two CPU cores.
+
+Stages (the frame is first reduced by an integer factor to about ``work_width`` px wide, 640 by
+default; the surface is found at half that again; both outputs are resized back to the input's
+size, pixel-aligned):
+
+1. **Playing surface** (colour input).  The dominant surface colour is estimated per frame: the
+   peak of the hue histogram of the saturated, not-dark pixels of the lower half of the frame
+   (the main camera looks down onto the field, so the lower half is mostly grass).  Pixels
+   within a hue tolerance of that peak (the tolerance adapts to the peak's own spread) and not
+   much darker/less saturated than it are surface candidates (shadows keep their hue).  An
+   opening removes specks, a closing bridges the painted lines; the big connected components
+   touching the bottom edge are kept (else the largest one, if big enough).  The result is made
+   column-convex: every column is filled between its top-most and bottom-most surface pixel
+   (players, lines and the ball inside the field become surface), and the top and bottom
+   boundaries are median-filtered across columns, which removes the notches players standing on
+   the boundary leave without biasing a sloping touchline.  Ad boards, the crowd and on-screen
+   graphics are not the grass colour and lie above the top boundary, so they are outside.
+   Mono input: candidates are smooth (low local standard deviation: the crowd is textured) and
+   within an intensity band around the lower half's histogram peak, reaching down to
+   ``mono_shadow`` times it; the rest is the same.
+2. **Markings**.  Painted lines are white: bright in all three channels.  The "whiteness"
+   ``min(B, G, R)`` (= V (1 - S) of HSV) is high on lines and low on grass, yellow/red/blue
+   shirts and green boards (mono input: the intensity).  A line of width ``w < 2 tau`` is a
+   *ridge* of whiteness: brighter than both pixels ``tau`` away across it.  For each of four
+   directions (0, 45, 90, 135 deg) the ridge strength is ``min(I(p) - I(p - tau d),
+   I(p) - I(p + tau d))`` and the response is the maximum over directions (the two axis-aligned
+   tests first average along the line, for faint distant lines).  Step edges (mowing stripes,
+   shadow borders, the bottom of an ad board) and anything wider than ``2 tau`` (shirts, boards)
+   give no response, by construction.  The threshold is relative to the local grass whiteness
+   (a masked mean over the surface on a coarse grid), so the contrast needed is the same in sun
+   and shadow; hysteresis (weak pixels join pieces holding strong ones) keeps faint lines whole.
+   Markings must lie inside the slightly eroded surface mask.  Occluders are cut out with a
+   margin: thick white blobs (an opening of the whiteness mask wider than any line) and pixels
+   that are neither grass-coloured nor white (players' shorts, skin, boots; mono: pixels much
+   darker than the grass), which removes white socks and shirt trims.  Connected pieces that are
+   too short or hold too few strong pixels (balls, specks) are dropped.
+
+Width prior: lines (12 cm) appear about 2..8 px wide at 1280x720; ``tau`` is chosen from
+``max_line_width_px`` (at 1280 px width) scaled to the working resolution.
+"""
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+
+import cv2
+import numpy as np
+
+from .base import Detection, validate_image
+
+__all__ = ["ClassicalParams", "ClassicalDetector"]
+
+_REF_WIDTH = 1280.0
+
+
+@dataclass(frozen=True)
+class ClassicalParams:
+    """Tuning of ``ClassicalDetector`` (defaults measured on WorldCup frames, see the tests).
+
+    Pixel sizes are at a 1280 px wide frame unless named ``_work``.
+    """
+
+    work_width: int = 640
+    """Internal working width for the markings, px (the surface uses half of it)."""
+    max_line_width_px: float = 8.0
+    """Widest painted line expected at 1280 px width; sets the ridge offset tau."""
+    hue_tolerance: tuple[int, int] = (8, 18)
+    """Clamp of the adaptive surface hue tolerance, OpenCV hue units (0..180)."""
+    min_saturation: int = 40
+    """Saturation floor of surface-colour pixels (0..255)."""
+    ridge_rel: float = 0.18
+    """Ridge threshold relative to the local grass whiteness."""
+    ridge_abs: float = 10.0
+    """Ridge threshold floor, whiteness levels (0..255)."""
+    hysteresis: float = 0.7
+    """Weak threshold / strong threshold: weak pixels join pieces that hold strong ones."""
+    min_dominance: int = 6
+    """Colour input: a pixel is surface-coloured when the surface colour's dominant channel
+    (grass: G) exceeds its other two by more than this; pixels neither surface-coloured nor
+    white are occluders (players' shorts, skin, boots; yellow shirts have R ~ G)."""
+    mono_shadow: float = 0.45
+    """Mono input: surface intensities reach down to this times the grass level (shadows)."""
+    mono_dark: float = 0.8
+    """Mono input: pixels darker than this times the local grass level are occluders."""
+    occluder_margin_px: float = 6.0
+    """Line pixels this close to an occluder (player, thick white blob) are dropped."""
+    surface_margin_px: float = 3.0
+    """Markings must lie this far inside the surface mask (all around)."""
+    top_margin_px: float = 0.0
+    """Markings must lie this far below the surface's top boundary (ad-board bottom edges)."""
+    min_length_px: float = 32.0
+    """Connected marking pieces shorter than this (bounding-box diagonal) are dropped."""
+    min_area_px: float = 24.0
+    """... and pieces with fewer pixels than this (at 1280 width, area scales with width^2)."""
+
+
+def _odd(n: float) -> int:
+    k = max(1, int(round(n)))
+    return k if k % 2 else k + 1
+
+
+def _median_1d(v: np.ndarray, k: int) -> np.ndarray:
+    """Running median of a 1-D int array (window k, odd, edges replicated)."""
+    if k <= 1 or v.size < 3:
+        return v
+    k = min(k, v.size if v.size % 2 else v.size - 1)
+    r = k // 2
+    p = np.pad(v, r, mode="edge")
+    win = np.lib.stride_tricks.sliding_window_view(p, k)
+    return np.partition(win, r, axis=1)[:, r]
+
+
+def _upsample(img: np.ndarray, k: int, size: tuple[int, int]) -> np.ndarray:
+    """Resize ``img`` by the integer factor ``k`` (bilinear) and replicate its last column/row
+    out to ``size`` = (w, h) (the remainder cropped before the reduction)."""
+    hh, ww = img.shape[:2]
+    out = img if k == 1 else cv2.resize(img, (ww * k, hh * k), interpolation=cv2.INTER_LINEAR)
+    dx, dy = size[0] - ww * k, size[1] - hh * k
+    if dx or dy:
+        out = cv2.copyMakeBorder(out, 0, dy, 0, dx, cv2.BORDER_REPLICATE)
+    return out
+
+
+class ClassicalDetector:
+    """Colour-segmentation + ridge-filter marking detector (no weights).  See module doc."""
+
+    name = "classical"
+
+    def __init__(self, params: ClassicalParams | None = None, **overrides: object) -> None:
+        p = params or ClassicalParams()
+        if overrides:
+            unknown = set(overrides) - set(ClassicalParams.__dataclass_fields__)
+            if unknown:
+                raise ValueError(f"unknown classical detector parameter(s): {sorted(unknown)}")
+            p = ClassicalParams(**{**p.__dict__, **overrides})
+        if p.work_width < 64:
+            raise ValueError(f"work_width must be >= 64, got {p.work_width}")
+        self.params = p
+
+    # ------------------------------------------------------------------ public
+
+    def detect(self, image_bgr: np.ndarray) -> Detection:
+        """Markings and surface of one frame; see ``MarkingDetector.detect``."""
+        t0 = time.perf_counter()
+        img = validate_image(image_bgr)
+        h, w = img.shape[:2]
+        colour = img.ndim == 3
+        # integer reduction factor k (OpenCV's fast area path; exact pixel correspondence):
+        # work pixel (i, j) covers input pixels [k i, k i + k) x [k j, k j + k); the right and
+        # bottom remainder (< k px) is cropped here and replicated back at the end
+        k = max(1, int(round(w / self.params.work_width)))
+        ww, wh = w // k, h // k
+        small = img if k == 1 else cv2.resize(img[: wh * k, : ww * k], (ww, wh),
+                                              interpolation=cv2.INTER_AREA)
+        sw, sh = ww // 2, wh // 2
+        tiny = cv2.resize(small[: 2 * sh, : 2 * sw], (sw, sh), interpolation=cv2.INTER_AREA)
+        t1 = time.perf_counter()
+
+        surf_s, dominant = self._surface(tiny, colour)
+        surf_w = _upsample(surf_s, 2, (ww, wh))
+        t2 = time.perf_counter()
+
+        edges_w = self._markings(small, tiny, surf_s, surf_w, dominant, ww / _REF_WIDTH)
+        t3 = time.perf_counter()
+
+        edges = _upsample(edges_w, k, (w, h))
+        surface = _upsample(surf_s, 2 * k, (w, h))
+        t4 = time.perf_counter()
+        ms = lambda a, b: (b - a) * 1e3  # noqa: E731
+        timing = {"resize": ms(t0, t1), "surface": ms(t1, t2), "markings": ms(t2, t3),
+                  "upsample": ms(t3, t4), "total": ms(t0, t4)}
+        return Detection(edges, surface, timing)
+
+    # ------------------------------------------------------------------ surface
+
+    def _surface(self, tiny: np.ndarray, colour: bool) -> tuple[np.ndarray, int | None]:
+        """(uint8 {0, 255} surface mask at the tiny resolution, index of the surface colour's
+        dominant BGR channel (None for mono input or no dominant colour))."""
+        sh, sw = tiny.shape[:2]
+        empty = np.zeros((sh, sw), np.uint8)
+        cand, dom = self._surface_colour(tiny) if colour else (self._surface_mono(tiny), None)
+        if cand is None:
+            return empty, dom
+        k = max(1, int(round(sw / 320.0)))
+        cand = cv2.morphologyEx(cand, cv2.MORPH_OPEN, np.ones((2 * k + 1, 2 * k + 1), np.uint8))
+        cand = cv2.morphologyEx(cand, cv2.MORPH_CLOSE, np.ones((4 * k + 1, 4 * k + 1), np.uint8))
+        n, lab, stats, _ = cv2.connectedComponentsWithStats(cand, connectivity=4)
+        if n <= 1:
+            return empty, dom
+        area = stats[:, cv2.CC_STAT_AREA].copy()
+        area[0] = 0
+        bottom = (stats[:, cv2.CC_STAT_TOP] + stats[:, cv2.CC_STAT_HEIGHT]) >= sh - 1
+        bottom[0] = False
+        big = area >= 0.02 * sh * sw
+        if (bottom & big).any():
+            # the field: every big component touching the bottom edge (a hard shadow border
+            # can split the grass into several)
+            keep = bottom & big & (area >= 0.1 * area[bottom].max())
+        elif area.max() >= 0.05 * sh * sw:
+            keep = area == area.max()
+        else:
+            return empty, dom
+        comp = lab == int(np.argmax(keep)) if keep.sum() == 1 else keep[lab]
+        has = comp.any(axis=0)
+        top = np.where(has, comp.argmax(axis=0), sh)
+        bot = np.where(has, sh - 1 - comp[::-1].argmax(axis=0), -1)
+        kw = _odd(sw / 20.0)
+        top = _median_1d(top, kw)
+        bot = _median_1d(bot, kw)
+        rows = np.arange(sh)[:, None]
+        mask = ((rows >= top[None, :]) & (rows <= bot[None, :])).view(np.uint8) * np.uint8(255)
+        return mask, dom
+
+    def _surface_colour(self, tiny: np.ndarray) -> tuple[np.ndarray | None, int | None]:
+        p = self.params
+        sh = tiny.shape[0]
+        hsv = cv2.cvtColor(tiny, cv2.COLOR_BGR2HSV)
+        hue, sat, val = hsv[:, :, 0], hsv[:, :, 1], hsv[:, :, 2]
+        ok = ((sat >= p.min_saturation) & (val >= 40)).view(np.uint8)
+        lower = slice(sh // 2, sh)
+        hist = cv2.calcHist([hue[lower]], [0], ok[lower], [180], [0, 180]).ravel()
+        if hist.sum() < 0.15 * ok[lower].size:
+            return None, None  # no saturated dominant colour (white/grey surface)
+        # circular smoothing, peak and its spread
+        ext = np.concatenate([hist[-3:], hist, hist[:3]])
+        smooth = np.convolve(ext, np.ones(7) / 7.0, mode="valid")
+        h0 = int(np.argmax(smooth))
+        d = np.abs((np.arange(180) - h0 + 90) % 180 - 90)
+        # tolerance: half width at 10 % of the peak, clamped
+        above = smooth >= 0.1 * smooth[h0]
+        spread = int(d[above].max()) if above.any() else p.hue_tolerance[0]
+        tol = int(np.clip(spread, *p.hue_tolerance))
+        lut = np.zeros(256, np.uint8)
+        lut[:180] = np.where(d <= tol, 255, 0)
+        hue_ok = cv2.LUT(np.ascontiguousarray(hue), lut)
+        # saturation/value floors relative to the peak colour's own statistics (shadows ok),
+        # and its dominant BGR channel (grass: G) for the occluder test; medians of a subsample
+        sel = (hue_ok[lower] > 0) & (ok[lower] > 0)
+        idx = np.flatnonzero(sel)
+        if idx.size:
+            idx = idx[:: max(1, idx.size // 2000)]
+            pix = np.concatenate([hsv[lower].reshape(-1, 3)[idx], tiny[lower].reshape(-1, 3)[idx]],
+                                 axis=1)
+            med = np.median(pix, axis=0)
+            s_med, v_med, dominant = float(med[1]), float(med[2]), int(np.argmax(med[3:]))
+        else:
+            s_med, v_med, dominant = 100.0, 100.0, 1
+        s_lo = max(p.min_saturation * 0.6, 0.35 * s_med)
+        v_lo = max(25.0, 0.3 * v_med)
+        cand = cv2.bitwise_and(hue_ok, cv2.bitwise_and(cv2.compare(sat, s_lo, cv2.CMP_GE),
+                                                        cv2.compare(val, v_lo, cv2.CMP_GE)))
+        return cand, dominant
+
+    def _surface_mono(self, tiny: np.ndarray) -> np.ndarray | None:
+        p = self.params
+        sh = tiny.shape[0]
+        g = tiny
+        lower = g[sh // 2 :]
+        hist = np.bincount(lower.ravel(), minlength=256).astype(np.float64)
+        smooth = np.convolve(hist, np.ones(9) / 9.0, mode="same")
+        g0 = int(np.argmax(smooth))
+        above = np.nonzero(smooth >= 0.1 * smooth[g0])[0]
+        tol = int(np.clip(max(g0 - above.min(), above.max() - g0), 10, 40))
+        f = g.astype(np.float32)
+        mean = cv2.blur(f, (5, 5))
+        std = np.sqrt(np.maximum(cv2.blur(f * f, (5, 5)) - mean * mean, 0))
+        # intensity band around the grass level, wide below it (shadows keep their texture and
+        # stay smooth), plus smoothness: the crowd is textured, the grass is not
+        lo, hi = min(g0 - tol, p.mono_shadow * g0), g0 + tol
+        cand = (mean >= lo) & (mean <= hi) & (std <= np.maximum(6.0, 0.12 * mean))
+        if cand[sh // 2 :].mean() < 0.15:
+            return None
+        return cand.view(np.uint8) * np.uint8(255)
+
+    # ------------------------------------------------------------------ markings
+
+    def _markings(self, small: np.ndarray, tiny: np.ndarray, surf_s: np.ndarray,
+                  surf_w: np.ndarray, dominant: int | None, s: float) -> np.ndarray:
+        """uint8 {0, 255} marking mask at the working resolution (s = work px per 1280-px)."""
+        p = self.params
+        wh, ww = small.shape[:2]
+        out = np.zeros((wh, ww), np.uint8)
+        # ---- where markings may be: the surface, eroded (and cut below its top boundary)
+        e = max(1, int(round(p.surface_margin_px * s)))
+        inside = cv2.erode(surf_w, np.ones((2 * e + 1, 2 * e + 1), np.uint8))
+        inside = cv2.compare(inside, 128, cv2.CMP_GE)
+        shift = int(round(p.top_margin_px * s))
+        if shift > 0:
+            below = np.zeros_like(inside)
+            cv2.bitwise_and(inside[shift:], inside[:-shift], dst=below[shift:])
+            inside = below
+        rows = np.flatnonzero(inside.any(axis=1))
+        tau = max(1, int(np.ceil(p.max_line_width_px * s / 2.0)) + 1)
+        if rows.size == 0 or ww <= 2 * tau + 2:
+            return out
+        # everything below works on the band of rows holding surface (plus the filter reach)
+        pad = 2 * tau + 2
+        r0, r1 = max(0, int(rows[0]) - pad), min(wh, int(rows[-1]) + 1 + pad)
+        if r1 - r0 <= 2 * tau + 2:
+            return out
+        band = small[r0:r1]
+        inside = inside[r0:r1]
+        bh = r1 - r0
+        colour = band.ndim == 3
+        if colour:
+            b, g, r = cv2.split(band)
+            white = cv2.min(cv2.min(b, g), r)
+            tb, tg, tr = cv2.split(tiny)
+            white_t = cv2.min(cv2.min(tb, tg), tr)
+        else:
+            white, white_t = band, tiny
+        # ---- local grass whiteness (mean over the surface, on a coarse grid) and the ridge
+        # threshold relative to it: the same relative contrast in sun and in shadow
+        m = surf_s >= 128
+        cell = 16 if min(tiny.shape[:2]) >= 32 else 1  # grid cells of 16x16 tiny pixels
+        gy, gx = tiny.shape[0] // cell, tiny.shape[1] // cell
+        crop = (slice(0, gy * cell), slice(0, gx * cell))  # integer factor: fast area path
+        num = cv2.resize(np.where(m, white_t, 0).astype(np.float32)[crop], (gx, gy),
+                         interpolation=cv2.INTER_AREA)
+        den = cv2.resize(m.astype(np.float32)[crop], (gx, gy), interpolation=cv2.INTER_AREA)
+        glob = float(white_t[m].mean()) if m.any() else float(white_t.mean())
+        bg = np.where(den > 0.05, num / np.maximum(den, 1e-6), glob)
+        thr_c = np.clip(np.maximum(p.ridge_abs, p.ridge_rel * bg), 1, 255)
+        thr = cv2.resize(thr_c.astype(np.uint8), (ww, wh), interpolation=cv2.INTER_LINEAR)[r0:r1]
+        bgw = cv2.resize(np.clip(bg, 0, 255).astype(np.uint8), (ww, wh),
+                         interpolation=cv2.INTER_LINEAR)[r0:r1]
+        # ---- ridge of whiteness in four directions; the axis-aligned tests see the image
+        # smoothed along the line direction (more signal on faint, distant lines)
+        td = max(1, int(round(tau / np.sqrt(2.0))))
+        L = max(3, _odd(12 * s))
+        along_x = cv2.blur(white, (L, 1))  # for near-horizontal lines (offset along y)
+        along_y = cv2.blur(white, (1, L))  # for near-vertical lines (offset along x)
+        ridge = np.zeros((bh, ww), np.uint8)
+        inner = ridge[tau:-tau, tau:-tau]
+        for img, (dy, dx) in ((along_x, (tau, 0)), (along_y, (0, tau)),
+                              (white, (td, td)), (white, (td, -td))):
+            c = img[tau:-tau, tau:-tau]
+            a = img[tau - dy : bh - tau - dy, tau - dx : ww - tau - dx]
+            bb = img[tau + dy : bh - tau + dy, tau + dx : ww - tau + dx]
+            cv2.max(inner, cv2.min(cv2.subtract(c, a), cv2.subtract(c, bb)), dst=inner)
+        strong = cv2.compare(ridge, thr, cv2.CMP_GT)
+        weak = cv2.compare(ridge, cv2.multiply(thr, p.hysteresis, dtype=cv2.CV_8U), cv2.CMP_GT)
+        # ---- occluders: thick white blobs (an opening wider than any line) and pixels that are
+        # neither grass-coloured nor white (players, shorts, boots); line pixels near them are
+        # not markings (white socks, shirt trims, numbers)
+        bright = cv2.compare(white, cv2.add(bgw, thr), cv2.CMP_GT)
+        kb = np.ones((2 * tau + 1, 2 * tau + 1), np.uint8)
+        occ = cv2.morphologyEx(bright, cv2.MORPH_OPEN, kb)
+        if colour and dominant is not None:
+            # surface-coloured: dominant channel above the other two (mixing with white scales
+            # the margin down but keeps its sign, so the soft borders of lines stay
+            # surface-coloured; their cores are bright)
+            ch = (b, g, r)
+            rest = [ch[i] for i in range(3) if i != dominant]
+            margin = cv2.subtract(ch[dominant], cv2.max(rest[0], rest[1]))
+            other = cv2.compare(margin, p.min_dominance, cv2.CMP_LE)
+            other = cv2.bitwise_and(other, cv2.bitwise_not(bright))
+        elif colour:
+            other = np.zeros_like(bright)
+        else:  # mono: no colour, but shorts, boots and shadows are darker than the grass
+            other = cv2.compare(white, cv2.multiply(bgw, p.mono_dark), cv2.CMP_LT)
+        other = cv2.morphologyEx(other, cv2.MORPH_OPEN, np.ones((2, 2), np.uint8))
+        occ = cv2.bitwise_or(occ, other)
+        eo = max(1, int(round(p.occluder_margin_px * s)))
+        occ = cv2.dilate(occ, np.ones((2 * eo + 1, 2 * eo + 1), np.uint8))
+        inside = cv2.bitwise_and(inside, cv2.bitwise_not(occ))
+        weak = cv2.bitwise_and(weak, inside)
+        # ---- hysteresis: pieces of the weak mask that are long enough and hold enough strong
+        # pixels; specks, short pieces (balls, boots) and weak-only noise are dropped
+        ltype = cv2.CV_16U if bh * ww < 4 * 65535 else cv2.CV_32S  # <= N/4 8-connected pieces
+        n, lab, stats, _ = cv2.connectedComponentsWithStats(weak, connectivity=8, ltype=ltype)
+        if n > 1:
+            n_strong = np.bincount(lab[strong > 0], minlength=n)
+            diag = np.hypot(stats[:, cv2.CC_STAT_WIDTH], stats[:, cv2.CC_STAT_HEIGHT])
+            keep = (diag >= p.min_length_px * s) & (n_strong >= p.min_area_px * s * s)
+            keep[0] = False
+            out[r0:r1] = np.take(keep.astype(np.uint8) * np.uint8(255), lab)
+        return out

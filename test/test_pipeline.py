@@ -1,0 +1,152 @@
+"""The calibrator end to end on a small database: accuracy on synthetic frames, honest
+refusals, the JSON schema, and the `sportscal calibrate` command."""
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import cv2
+import numpy as np
+import pytest
+
+from sportscal_core.camera import PTZCamera
+from sportscal_core.database import build_database
+from sportscal_core.engine import render_edges
+from sportscal_core.features import load_feature
+from sportscal_core.fields import load_template
+from sportscal_core.metrics import iou_part
+from sportscal_core.pipeline import Calibrator
+from sportscal_core.prior import load_prior
+from sportscal_core.refine import visible_structure
+from sportscal_core.results import estimate_to_json
+
+REPO = Path(__file__).resolve().parents[1]
+SIZE = (1280, 720)
+TEMPLATE = load_template("soccer")
+RECT = (0.0, 0.0, TEMPLATE.length, TEMPLATE.width)
+
+
+@pytest.fixture(scope="module")
+def database(tmp_path_factory):
+    db = build_database(load_feature("hog"), "worldcup", TEMPLATE, n=3000, seed=1,
+                        progress=False)
+    path = tmp_path_factory.mktemp("db") / "soccer_hog_3k.npz"
+    db.save(path)
+    return db, path
+
+
+@pytest.fixture(scope="module")
+def calibrator(database):
+    db, _ = database
+    return Calibrator(db, db.load_feature(), TEMPLATE)
+
+
+def informative(n, seed):
+    cams = load_prior("worldcup").sample(20 * n, seed=seed)
+    out = [cams[i] for i in range(len(cams))
+           if visible_structure(TEMPLATE, cams[i].homography, SIZE) >= 5]
+    return out[:n]
+
+
+def test_calibrates_synthetic_frames(calibrator):
+    ious, oks = [], []
+    for cam in informative(12, seed=5):
+        est = calibrator.calibrate(render_edges(cam.homography, TEMPLATE, SIZE, line_width_px=4))
+        ious.append(iou_part(est.homography, cam.homography, SIZE, RECT))
+        oks.append(est.ok)
+        if est.ok:
+            assert est.confidence >= 0.5 and est.reason == ""
+            assert set(est.timing_ms) >= {"observe", "retrieve", "refine", "total"}
+    ious = np.array(ious)
+    assert np.median(ious) > 0.99
+    assert np.mean(oks) > 0.7
+    # trusted answers are right
+    assert all(i > 0.9 for i, ok in zip(ious, oks) if ok)
+
+
+def test_no_field_is_refused_not_guessed(calibrator):
+    est = calibrator.calibrate(np.zeros((720, 1280), np.uint8))
+    assert not est.ok and est.reason == "no field markings" and est.homography is None
+    noise = (np.random.default_rng(0).random((720, 1280)) > 0.995).astype(np.uint8) * 255
+    est = calibrator.calibrate(noise)
+    assert not est.ok
+
+
+def test_single_line_is_ambiguous(calibrator):
+    cam = PTZCamera(5000.0, np.radians(10), np.radians(-9), [52, -30, 19], SIZE)
+    edges = render_edges(cam.homography, TEMPLATE, SIZE, line_width_px=4)
+    assert visible_structure(TEMPLATE, cam.homography, SIZE) < 3
+    est = calibrator.calibrate(edges)
+    assert not est.ok
+
+
+def test_other_resolution_same_aspect(calibrator):
+    cam = informative(1, seed=9)[0]
+    small = cam.scaled((640, 360))
+    est = calibrator.calibrate(render_edges(small.homography, TEMPLATE, (640, 360),
+                                            line_width_px=2))
+    assert est.camera.image_size == (640, 360)
+    assert iou_part(est.homography, small.homography, (640, 360), RECT) > 0.97
+
+
+@pytest.mark.parametrize("bad", [np.zeros((0, 0), np.uint8), np.zeros((720, 1280), np.float32),
+                                 np.zeros((720, 1280, 3), np.uint8),
+                                 np.zeros((720, 720), np.uint8)])
+def test_bad_edge_images_raise(calibrator, bad):
+    with pytest.raises(ValueError):
+        calibrator.calibrate(bad)
+
+
+def test_json_schema(calibrator):
+    cam = informative(1, seed=3)[0]
+    est = calibrator.calibrate(render_edges(cam.homography, TEMPLATE, SIZE, line_width_px=4))
+    out = json.loads(json.dumps(estimate_to_json("f.png", "soccer", est)))
+    assert out["image"] == "f.png" and out["sport"] == "soccer"
+    assert isinstance(out["ok"], bool) and 0 <= out["confidence"] <= 1
+    assert set(out["timing_ms"]) >= {"observe", "retrieve", "refine", "total"}
+    if out["ok"]:
+        h = np.array(out["homography_field_to_image"])
+        assert h.shape == (3, 3)
+        c = out["camera"]
+        assert set(c) >= {"pan_deg", "tilt_deg", "roll_deg", "focal_length_px", "center_m",
+                          "rotation_world_to_camera"}
+        r = np.array(c["rotation_world_to_camera"])
+        np.testing.assert_allclose(r @ r.T, np.eye(3), atol=1e-9)
+        assert abs(c["pan_deg"] - np.degrees(cam.pan)) < 1.0
+    refused = estimate_to_json("x.png", "soccer", calibrator.calibrate(
+        np.zeros((720, 1280), np.uint8)))
+    assert refused["ok"] is False and refused["reason"] and "camera" not in refused
+
+
+def run_cli(*args, cwd=REPO):
+    return subprocess.run([sys.executable, "-m", "sportscal_core.cli", *args], cwd=cwd,
+                          capture_output=True, text=True, timeout=300)
+
+
+def test_calibrate_command_edges_and_errors(database, tmp_path):
+    _, db_path = database
+    cams = informative(2, seed=21)
+    for i, cam in enumerate(cams):
+        cv2.imwrite(str(tmp_path / f"f{i}.png"),
+                    render_edges(cam.homography, TEMPLATE, SIZE, line_width_px=4))
+    cv2.imwrite(str(tmp_path / "black.png"), np.zeros((720, 1280), np.uint8))
+    (tmp_path / "corrupt.png").write_bytes(b"not an image")
+    out = run_cli("calibrate", str(tmp_path), "--edges", "--database", str(db_path))
+    assert out.returncode == 0, out.stderr
+    lines = [json.loads(line) for line in out.stdout.splitlines()]
+    by_name = {Path(r["image"]).name: r for r in lines}
+    assert set(by_name) == {"f0.png", "f1.png", "black.png", "corrupt.png"}
+    assert by_name["black.png"]["ok"] is False
+    assert by_name["corrupt.png"]["ok"] is False and "read" in by_name["corrupt.png"]["reason"]
+    for i, cam in enumerate(cams):
+        r = by_name[f"f{i}.png"]
+        if r["ok"]:
+            assert iou_part(np.array(r["homography_field_to_image"]), cam.homography, SIZE,
+                            RECT) > 0.95
+    missing = run_cli("calibrate", str(tmp_path), "--edges", "--database",
+                      str(tmp_path / "nope.npz"))
+    assert missing.returncode == 2 and "no such database" in missing.stderr
+    assert "Traceback" not in missing.stderr
+    none = run_cli("calibrate", str(tmp_path / "nothing*.png"), "--edges", "--database",
+                   str(db_path))
+    assert none.returncode == 2 and "Traceback" not in none.stderr
