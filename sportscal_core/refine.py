@@ -38,6 +38,8 @@ from .engine import truncated_distance
 from .fields import FieldTemplate
 
 FIELD_MAP_RESOLUTION_M = 0.05
+POINT_SPACING_M = 0.5
+"""Spacing of the template marking points of :func:`template_model`."""
 FIELD_MAP_MARGIN_M = 20.0
 
 
@@ -45,22 +47,23 @@ FIELD_MAP_MARGIN_M = 20.0
 class RefineConfig:
     """Refinement settings; pixel sizes are for a 1280-wide frame and scale with each level."""
 
-    level_widths: tuple[int, ...] = (160, 320, 640)
-    """Working widths, coarse to fine."""
-    truncation_px: tuple[float, ...] = (160.0, 64.0, 40.0)
+    level_widths: tuple[int, ...] = (160, 320)
+    """Working widths, coarse to fine (a 640 level costs ~15 ms more per frame and gains
+    ~0.1 % IoU on the WorldCup benchmark)."""
+    truncation_px: tuple[float, ...] = (160.0, 48.0)
     """Distance truncation of each level, px of a 1280-wide frame: wide on coarse levels for
     a wide basin, the paper's 30-50 px on the finest."""
-    schedule: tuple[tuple[int, int, int], ...] = ((0, 3, 4), (0, 5, 2), (1, 4, 1), (2, 3, 1))
+    schedule: tuple[tuple[int, int, int], ...] = ((0, 3, 4), (0, 5, 2), (1, 6, 1))
     """Camera stages (level index, most LM iterations, candidates kept after it): every
     start is refined briefly on the coarsest level, the best few further, the best on."""
     polish_iterations: int = 3
     """8-parameter homography iterations at the finest level (0: camera only)."""
-    point_spacing_m: float = 0.5
-    """Spacing of template marking points on the field (finest level; coarser levels use
-    proportionally fewer)."""
-    max_observed_points: tuple[int, ...] = (250, 500, 800)
+    point_spacing_m: tuple[float, ...] = (2.0, 0.5)
+    """Spacing of template marking points on the field at each level (multiples of
+    POINT_SPACING_M)."""
+    max_observed_points: tuple[int, ...] = (250, 800)
     """Observed edge pixels kept at each level (evenly subsampled) for the backward term."""
-    inlier_px: float = 3.0
+    inlier_px: float = 4.0
     """A point within this distance (px at 1280 width) counts as aligned."""
     backward_weight: float = 1.0
     """Weight of the backward term relative to the forward term."""
@@ -129,7 +132,7 @@ class TemplateModel:
 
 
 @lru_cache(maxsize=16)
-def template_model(template: FieldTemplate, spacing_m: float = 0.5) -> TemplateModel:
+def template_model(template: FieldTemplate, spacing_m: float = POINT_SPACING_M) -> TemplateModel:
     """Marking points and the top-down distance map of a template (cached)."""
     pts, owner = template.sample_points_with_ids(spacing_m)
     lengths = np.array([np.linalg.norm(np.diff(p, axis=0), axis=1).sum()
@@ -181,11 +184,24 @@ class _LevelProblem:
         self.level, self.model, self.config = level, model, config
         self.sigma2 = (level.truncation / 3.0) ** 2
         self.backward_weight = config.backward_weight
-        stride = max(1, round(config.level_widths[-1] / config.level_widths[index]))
+        stride = max(1, round(config.point_spacing_m[index] / POINT_SPACING_M))
+        self.spacing_m = stride * POINT_SPACING_M
         self.points = model.points[::stride]
         self.owner = model.owner[::stride]
         self.n_reference: np.ndarray | None = None
         """(B,) model points in view at the start; fewer in view later count as unaligned."""
+
+    def restrict_to_view(self, m: np.ndarray, margin: float = 0.25) -> None:
+        """Drop marking points far outside the view of every start M (B, 3, 3): at most a
+        ``margin`` share of the image size beyond its border (zoomed views see few points)."""
+        q = self.points @ m.transpose(0, 2, 1)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            u = q[..., :2] / q[..., 2:3]
+        w, h = self.level.size
+        near = (q[..., 2] > 0) & (u[..., 0] > -margin * w) & (u[..., 0] < (1 + margin) * w) & \
+            (u[..., 1] > -margin * h) & (u[..., 1] < (1 + margin) * h)
+        keep = near.any(0)
+        self.points, self.owner = self.points[keep], self.owner[keep]
 
     def _rho(self, r: np.ndarray) -> np.ndarray:
         """Geman-McClure, scaled to 1 at the truncation."""
@@ -277,9 +293,9 @@ class _LevelProblem:
         jtr = (jf_w @ rf[..., None] + jb_w @ rb[..., None])[..., 0]
         return jtj, jtr
 
-    def quality(self, res: dict, min_points: int = 6) -> tuple[np.ndarray, ...]:
+    def quality(self, res: dict, min_length_m: float = 3.0) -> tuple[np.ndarray, ...]:
         """(precision, recall, visible points, markings structure) per candidate; structure
-        sums what the aligned polylines (>= ``min_points`` aligned points) pin down: 1 per
+        sums what the aligned polylines (>= ``min_length_m`` aligned) pin down: 1 per
         straight line, 2 per curve (a homography needs about 3)."""
         inlier = self.config.inlier_px * self.level.size[0] / 1280.0
         n_in = res["inside"].sum(1)
@@ -288,6 +304,7 @@ class _LevelProblem:
         rec = (res["rb"] < inlier).mean(1) if res["rb"].shape[1] else np.zeros(len(n_in))
         n_poly = len(self.model.structure)
         counts = np.stack([np.bincount(self.owner[a], minlength=n_poly) for a in aligned])
+        min_points = max(1, round(min_length_m / self.spacing_m))
         structure = ((counts >= min_points) * self.model.structure).sum(1)
         return prec, rec, n_in, structure
 
@@ -384,10 +401,11 @@ def refine_level(levels: list[DistanceLevel], template: FieldTemplate, cams: lis
                  ) -> tuple[list[PTZCamera], np.ndarray]:
     """Refine cameras (all at once) at pyramid level ``index``; returns them and their costs."""
     level = levels[index]
-    prob = _LevelProblem(level, template_model(template, config.point_spacing_m), config, index)
+    prob = _LevelProblem(level, template_model(template), config, index)
     free = config.free_center and index > 0
     centers = np.array([c.center for c in cams])
     to_m, dm_dp = _camera_fns(centers, cams[0].image_size, cams[0].base_tilt, level.scale)
+    prob.restrict_to_view(to_m(_camera_arrays(cams, free)))
     p, cost, _ = _lm(prob, _camera_arrays(cams, free), to_m, dm_dp, iterations)
     out = [PTZCamera(float(np.exp(r[0])), float(r[1]), float(r[2]),
                      r[4:7] if free else c.center, c.image_size, float(r[3]), c.base_tilt)
@@ -399,7 +417,7 @@ def evaluate(levels: list[DistanceLevel], template: FieldTemplate, hs: np.ndarra
              index: int = 0, config: RefineConfig = RefineConfig()) -> np.ndarray:
     """Robust alignment cost (B,) of full-res homographies (B, 3, 3) at one level, unrefined."""
     level = levels[index]
-    prob = _LevelProblem(level, template_model(template, config.point_spacing_m), config, index)
+    prob = _LevelProblem(level, template_model(template), config, index)
     return prob.cost(prob.residuals(np.diag([level.scale, level.scale, 1.0]) @ hs))
 
 
@@ -416,10 +434,11 @@ def refine(levels: list[DistanceLevel], template: FieldTemplate, cams: list[PTZC
         cams = [cams[i] for i in order]
     cam = cams[0]
     finest = levels[-1]
-    model = template_model(template, config.point_spacing_m)
+    model = template_model(template)
     prob = _LevelProblem(finest, model, config, len(levels) - 1)
     s = np.diag([finest.scale, finest.scale, 1.0])
     m = (s @ cam.homography)[None]
+    prob.restrict_to_view(m)
     if config.polish_iterations:
         to_m, dm_dp = _homography_fns(m)
         d, _, res = _lm(prob, np.zeros((1, 8)), to_m, dm_dp, config.polish_iterations)
@@ -433,15 +452,16 @@ def refine(levels: list[DistanceLevel], template: FieldTemplate, cams: list[PTZC
 
 
 def visible_structure(template: FieldTemplate, h_full: np.ndarray, image_size: tuple[int, int],
-                      min_points: int = 6, spacing_m: float = 0.5) -> int:
+                      min_length_m: float = 3.0) -> int:
     """What the markings in view pin down (1 per straight line, 2 per curve with at least
-    ``min_points`` marking points inside the image): below about 3 a single image cannot
+    ``min_length_m`` of marking inside the image): below about 3 a single image cannot
     determine the camera."""
-    model = template_model(template, spacing_m)
+    model = template_model(template)
     q = model.points @ np.asarray(h_full, dtype=np.float64).T
     with np.errstate(divide="ignore", invalid="ignore"):
         u = q[:, :2] / q[:, 2:3]
     w, h = image_size
     inside = (q[:, 2] > 1e-12) & (u[:, 0] >= 0) & (u[:, 0] <= w) & (u[:, 1] >= 0) & (u[:, 1] <= h)
     counts = np.bincount(model.owner[inside], minlength=len(model.structure))
+    min_points = max(1, round(min_length_m / POINT_SPACING_M))
     return int(((counts >= min_points) * model.structure).sum())

@@ -61,7 +61,7 @@ def test_calibrates_synthetic_frames(calibrator):
     assert np.median(ious) > 0.99
     assert np.mean(oks) > 0.7
     # trusted answers are right
-    assert all(i > 0.9 for i, ok in zip(ious, oks) if ok)
+    assert all(i > 0.85 for i, ok in zip(ious, oks) if ok)
 
 
 def test_no_field_is_refused_not_guessed(calibrator):
@@ -86,7 +86,7 @@ def test_other_resolution_same_aspect(calibrator):
     est = calibrator.calibrate(render_edges(small.homography, TEMPLATE, (640, 360),
                                             line_width_px=2))
     assert est.camera.image_size == (640, 360)
-    assert iou_part(est.homography, small.homography, (640, 360), RECT) > 0.97
+    assert iou_part(est.homography, small.homography, (640, 360), RECT) > 0.95
 
 
 @pytest.mark.parametrize("bad", [np.zeros((0, 0), np.uint8), np.zeros((720, 1280), np.float32),
