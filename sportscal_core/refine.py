@@ -58,9 +58,9 @@ class RefineConfig:
     start is refined briefly on the coarsest level, the best few further, the best on."""
     polish_iterations: int = 3
     """8-parameter homography iterations at the finest level (0: camera only)."""
-    point_spacing_m: tuple[float, ...] = (2.0, 0.5)
-    """Spacing of template marking points on the field at each level (multiples of
-    POINT_SPACING_M)."""
+    max_model_points: tuple[int, ...] = (250, 600)
+    """Template marking points used at each level: those near the view, evenly thinned to at
+    most this many (zoomed views keep the full 0.5 m spacing)."""
     max_observed_points: tuple[int, ...] = (250, 800)
     """Observed edge pixels kept at each level (evenly subsampled) for the backward term."""
     inlier_px: float = 4.0
@@ -184,10 +184,9 @@ class _LevelProblem:
         self.level, self.model, self.config = level, model, config
         self.sigma2 = (level.truncation / 3.0) ** 2
         self.backward_weight = config.backward_weight
-        stride = max(1, round(config.point_spacing_m[index] / POINT_SPACING_M))
-        self.spacing_m = stride * POINT_SPACING_M
-        self.points = model.points[::stride]
-        self.owner = model.owner[::stride]
+        self.max_points = config.max_model_points[index]
+        self.points, self.owner = model.points, model.owner
+        self.spacing_m = POINT_SPACING_M
         self.n_reference: np.ndarray | None = None
         """(B,) model points in view at the start; fewer in view later count as unaligned."""
 
@@ -200,8 +199,11 @@ class _LevelProblem:
         w, h = self.level.size
         near = (q[..., 2] > 0) & (u[..., 0] > -margin * w) & (u[..., 0] < (1 + margin) * w) & \
             (u[..., 1] > -margin * h) & (u[..., 1] < (1 + margin) * h)
-        keep = near.any(0)
+        keep = np.flatnonzero(near.any(0))
+        stride = max(1, -(-len(keep) // self.max_points))
+        keep = keep[::stride]
         self.points, self.owner = self.points[keep], self.owner[keep]
+        self.spacing_m = stride * POINT_SPACING_M
 
     def _rho(self, r: np.ndarray) -> np.ndarray:
         """Geman-McClure, scaled to 1 at the truncation."""
@@ -418,7 +420,9 @@ def evaluate(levels: list[DistanceLevel], template: FieldTemplate, hs: np.ndarra
     """Robust alignment cost (B,) of full-res homographies (B, 3, 3) at one level, unrefined."""
     level = levels[index]
     prob = _LevelProblem(level, template_model(template), config, index)
-    return prob.cost(prob.residuals(np.diag([level.scale, level.scale, 1.0]) @ hs))
+    m = np.diag([level.scale, level.scale, 1.0]) @ hs
+    prob.restrict_to_view(m)
+    return prob.cost(prob.residuals(m))
 
 
 def refine(levels: list[DistanceLevel], template: FieldTemplate, cams: list[PTZCamera],
