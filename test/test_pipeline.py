@@ -150,3 +150,15 @@ def test_calibrate_command_edges_and_errors(database, tmp_path):
     none = run_cli("calibrate", str(tmp_path / "nothing*.png"), "--edges", "--database",
                    str(db_path))
     assert none.returncode == 2 and "Traceback" not in none.stderr
+
+
+def test_bench_commands_run_and_print_figures(database, tmp_path):
+    _, db_path = database
+    out = run_cli("bench", "synthetic", "--feature", "hog", "--db-size", "300", "--n", "6",
+                  "--out", str(tmp_path))
+    assert out.returncode == 0, out.stderr
+    assert "|d| 0-5 m" in out.stdout and "refined" in out.stdout
+    assert (tmp_path / "synthetic_soccer_hog.png").is_file()
+    out = run_cli("bench", "timing", "--database", str(db_path), "--n", "5")
+    assert out.returncode == 0, out.stderr
+    assert "total median" in out.stdout

@@ -62,7 +62,7 @@ def run(args: argparse.Namespace) -> int:
                 est = cal.calibrate(edges)
                 cam_h = est.camera.homography if est.camera is not None else None
                 rows.append((*_iou_pair(retrieved, h_true), *_iou_pair(est.homography, h_true),
-                             *_iou_pair(cam_h, h_true), est.ok))
+                             *_iou_pair(cam_h, h_true), est.ok, est.confidence))
                 timings.append(est.timing_ms)
             r = np.array(rows, dtype=np.float64)
             label = f"{feature.name} ({len(db)} poses), {'corrupted' if corrupt else 'clean'}"
@@ -70,5 +70,9 @@ def run(args: argparse.Namespace) -> int:
             print(f"  retrieval   IoU_part {stats(r[:, 0])}   IoU_whole {stats(r[:, 1])}")
             print(f"  homography  IoU_part {stats(r[:, 2])}   IoU_whole {stats(r[:, 3])}")
             print(f"  camera      IoU_part {stats(r[:, 4])}   IoU_whole {stats(r[:, 5])}")
+            iou, conf = r[:, 2], r[:, 7]
+            agree = np.where(iou < 0.8, conf < 0.5, np.where(iou > 0.95, conf >= 0.5, True))
+            print(f"  confidence agrees with IoU_part (<0.8 -> <0.5, >0.95 -> >=0.5): "
+                  f"{100 * agree.mean():.1f} % of frames ({(iou < 0.8).sum()} below 0.8)")
             print("  " + "\n  ".join(timing_table(timings)))
     return 0
