@@ -83,10 +83,8 @@ class Calibrator:
         idx, _ = self.database.query(self.feature.embed(edges), self.config.top_k)
         return [self._cameras[int(i)].scaled(image_size) for i in idx[0]]
 
-    def calibrate(self, edges: np.ndarray) -> CameraEstimate:
-        """Calibrate one edge image (uint8, white markings on black, any size of the
-        database's aspect ratio)."""
-        t0 = time.perf_counter()
+    def check_edges(self, edges: np.ndarray) -> None:
+        """Raise ValueError for input that is not an edge image of the database's aspect."""
         if edges.ndim != 2 or edges.dtype != np.uint8 or edges.size == 0:
             raise ValueError(f"edge image must be a non-empty 2-D uint8 array, got "
                              f"{edges.dtype} {edges.shape}")
@@ -95,26 +93,50 @@ class Calibrator:
         if abs(w / h - db_w / db_h) > 0.01 * db_w / db_h:
             raise ValueError(f"edge image {w}x{h} has another aspect ratio than the "
                              f"database ({db_w}x{db_h})")
-        lit = int(np.count_nonzero(edges >= 128))
-        if lit < MIN_EDGE_PIXELS * (w * h) / (1280 * 720):
+
+    @staticmethod
+    def has_markings(edges: np.ndarray) -> bool:
+        """Enough lit pixels to hold field markings at all."""
+        h, w = edges.shape
+        return int(np.count_nonzero(edges >= 128)) >= MIN_EDGE_PIXELS * (w * h) / (1280 * 720)
+
+    def judge(self, a: Alignment) -> tuple[bool, str, float]:
+        """(ok, reason, confidence) of an alignment."""
+        conf = confidence_from_alignment(a)
+        if a.structure < MIN_STRUCTURE:
+            return False, "too few markings in view (ambiguous)", conf
+        if conf < self.config.confidence_threshold:
+            return False, "low confidence", conf
+        return True, "", conf
+
+    def estimate(self, a: Alignment, timing: dict, state: str) -> CameraEstimate:
+        """The CameraEstimate of an alignment."""
+        ok, reason, conf = self.judge(a)
+        return CameraEstimate(ok, reason, conf, a.homography, a.camera, a.precision, a.recall,
+                              timing, state)
+
+    def relocalise(self, edges: np.ndarray, levels: list) -> tuple[Alignment, float]:
+        """Retrieve candidates and refine them; returns the alignment and retrieval ms."""
+        t0 = time.perf_counter()
+        cams = self.candidates(edges, (edges.shape[1], edges.shape[0]))
+        t1 = time.perf_counter()
+        return refine(levels, self.template, cams, self.config.refine), 1e3 * (t1 - t0)
+
+    def calibrate(self, edges: np.ndarray) -> CameraEstimate:
+        """Calibrate one edge image (uint8, white markings on black, any size of the
+        database's aspect ratio)."""
+        t0 = time.perf_counter()
+        self.check_edges(edges)
+        if not self.has_markings(edges):
             return CameraEstimate(False, "no field markings", 0.0, None, None,
                                   timing_ms={"total": 1e3 * (time.perf_counter() - t0)})
         levels = observe(edges, self.config.refine)
         t1 = time.perf_counter()
-        cams = self.candidates(edges, (w, h))
+        best, retrieve_ms = self.relocalise(edges, levels)
         t2 = time.perf_counter()
-        best = refine(levels, self.template, cams, self.config.refine)
-        t3 = time.perf_counter()
-        conf = confidence_from_alignment(best)
-        if best.structure < MIN_STRUCTURE:
-            ok, reason = False, "too few markings in view (ambiguous)"
-        else:
-            ok = conf >= self.config.confidence_threshold
-            reason = "" if ok else "low confidence"
-        timing = {"observe": 1e3 * (t1 - t0), "retrieve": 1e3 * (t2 - t1),
-                  "refine": 1e3 * (t3 - t2), "total": 1e3 * (t3 - t0)}
-        return CameraEstimate(ok, reason, conf, best.homography,
-                              best.camera, best.precision, best.recall, timing)
+        timing = {"observe": 1e3 * (t1 - t0), "retrieve": retrieve_ms,
+                  "refine": 1e3 * (t2 - t1) - retrieve_ms, "total": 1e3 * (t2 - t0)}
+        return self.estimate(best, timing, "relocalising")
 
     def calibrate_frame(self, image: np.ndarray) -> CameraEstimate:
         """Detect the markings of a frame ((h, w, 3) BGR or (h, w) mono uint8), then calibrate."""

@@ -1,0 +1,105 @@
+"""Frame-to-frame calibration of one broadcast camera stream.
+
+While the previous frame's camera still aligns, the next frame is refined from it directly
+(no retrieval, one pyramid level: a few ms). When it does not (a cut to another camera, a
+fast whip pan, a lost stretch), the same frame is relocalised by retrieval. States:
+
+* ``tracking``: refined from the previous frame;
+* ``relocalising``: found again by retrieval in this frame;
+* ``lost``: no trusted pose in this frame.
+
+The camera centre of a broadcast camera does not move during a match: once enough frames
+were tracked with high confidence, their median centre is fixed and only f, pan, tilt and
+roll are solved per frame (steadier, and the centre can be stored per camera).
+"""
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field, replace
+
+import numpy as np
+
+from .camera import PTZCamera
+from .pipeline import Calibrator, CameraEstimate
+from .refine import RefineConfig, observe, refine
+
+TRACKING = "tracking"
+RELOCALISING = "relocalising"
+LOST = "lost"
+
+
+@dataclass(frozen=True)
+class TrackerConfig:
+    """Tracking settings."""
+
+    refine: RefineConfig = field(default_factory=lambda: RefineConfig(
+        schedule=((1, 5, 1),), polish_iterations=2))
+    """Refinement from the previous frame: the finest level only."""
+    center_frames: int = 25
+    """High-confidence frames before the camera centre is fixed (0: never fix it)."""
+    center_confidence: float = 0.8
+    """Frames at least this confident feed the centre estimate."""
+
+
+class Tracker:
+    """Calibrates the frames of one camera stream in order (holds the tracking state)."""
+
+    def __init__(self, calibrator: Calibrator, config: TrackerConfig = TrackerConfig(),
+                 center: np.ndarray | None = None):
+        self.calibrator, self.config = calibrator, config
+        self.center = None if center is None else np.asarray(center, dtype=np.float64)
+        """Fixed camera centre (m, field frame), once estimated or given."""
+        self._previous: PTZCamera | None = None
+        self._centers: list[np.ndarray] = []
+
+    @property
+    def state(self) -> str:
+        """``tracking`` while a previous pose is held, else ``lost``."""
+        return TRACKING if self._previous is not None else LOST
+
+    def reset(self) -> None:
+        """Forget the previous pose (e.g. on a known cut); the fixed centre is kept."""
+        self._previous = None
+
+    def update(self, edges: np.ndarray) -> CameraEstimate:
+        """Calibrate the next edge image of the stream."""
+        cal = self.calibrator
+        t0 = time.perf_counter()
+        cal.check_edges(edges)
+        if not cal.has_markings(edges):
+            self._previous = None
+            return CameraEstimate(False, "no field markings", 0.0, None, None,
+                                  timing_ms={"total": 1e3 * (time.perf_counter() - t0)},
+                                  state=LOST)
+        levels = observe(edges, cal.config.refine)
+        t1 = time.perf_counter()
+        timing = {"observe": 1e3 * (t1 - t0)}
+        if self._previous is not None:
+            start = self._previous if self.center is None else replace(self._previous,
+                                                                       center=self.center)
+            cfg = replace(self.config.refine, free_center=self.center is None)
+            a = refine(levels, cal.template, [start], cfg)
+            t2 = time.perf_counter()
+            est = cal.estimate(a, {**timing, "track": 1e3 * (t2 - t1),
+                                   "total": 1e3 * (t2 - t0)}, TRACKING)
+            if est.ok:
+                return self._accept(est)
+            t1 = t2
+        a, retrieve_ms = cal.relocalise(edges, levels)
+        t2 = time.perf_counter()
+        timing.update(retrieve=retrieve_ms, refine=1e3 * (t2 - t1) - retrieve_ms,
+                      total=1e3 * (t2 - t0))
+        est = cal.estimate(a, timing, RELOCALISING)
+        if est.ok:
+            return self._accept(est)
+        self._previous = None
+        return replace(est, state=LOST)
+
+    def _accept(self, est: CameraEstimate) -> CameraEstimate:
+        self._previous = est.camera
+        if (self.center is None and self.config.center_frames > 0
+                and est.confidence >= self.config.center_confidence):
+            self._centers.append(est.camera.center)
+            if len(self._centers) >= self.config.center_frames:
+                self.center = np.median(np.array(self._centers), axis=0)
+        return est

@@ -1,0 +1,75 @@
+"""Tracking a camera stream: state transitions, recovery, the fixed-centre estimate."""
+import numpy as np
+import pytest
+
+from sportscal_core.camera import PTZCamera
+from sportscal_core.database import build_database
+from sportscal_core.engine import render_edges
+from sportscal_core.features import load_feature
+from sportscal_core.fields import load_template
+from sportscal_core.metrics import iou_part
+from sportscal_core.pipeline import Calibrator
+from sportscal_core.track import LOST, RELOCALISING, TRACKING, Tracker, TrackerConfig
+
+SIZE = (1280, 720)
+TEMPLATE = load_template("soccer")
+RECT = (0.0, 0.0, TEMPLATE.length, TEMPLATE.width)
+CENTER = np.array([51.0, -48.0, 17.5])
+
+
+@pytest.fixture(scope="module")
+def calibrator():
+    db = build_database(load_feature("hog"), "worldcup", TEMPLATE, n=3000, seed=2,
+                        progress=False)
+    return Calibrator(db, db.load_feature(), TEMPLATE)
+
+
+def operator_camera(i: int, center=CENTER) -> PTZCamera:
+    """A camera operator's smooth pan, tilt and zoom at 25 fps."""
+    t = i / 25
+    return PTZCamera(2600 + 600 * np.sin(0.3 * t), np.radians(-15 + 20 * np.sin(0.4 * t)),
+                     np.radians(-11 + 1.5 * np.sin(0.7 * t)), center, SIZE)
+
+
+def edges_of(cam: PTZCamera) -> np.ndarray:
+    return render_edges(cam.homography, TEMPLATE, SIZE, line_width_px=4)
+
+
+def test_smooth_sequence_is_tracked_and_centre_converges(calibrator):
+    tracker = Tracker(calibrator, TrackerConfig(center_frames=20))
+    states, ious = [], []
+    for i in range(40):
+        cam = operator_camera(i)
+        est = tracker.update(edges_of(cam))
+        states.append(est.state)
+        ious.append(iou_part(est.homography, cam.homography, SIZE, RECT))
+    assert states[0] == RELOCALISING
+    assert states[1:].count(TRACKING) >= 36
+    assert np.mean(ious) > 0.98
+    assert tracker.center is not None and np.linalg.norm(tracker.center - CENTER) < 1.0
+
+
+def test_lost_stretch_then_recovery(calibrator):
+    tracker = Tracker(calibrator)
+    tracker.update(edges_of(operator_camera(0)))
+    blank = np.zeros((720, 1280), np.uint8)
+    for _ in range(3):
+        est = tracker.update(blank)
+        assert est.state == LOST and not est.ok and est.homography is None
+    assert tracker.state == LOST
+    cam = operator_camera(50)
+    est = tracker.update(edges_of(cam))
+    assert est.state == RELOCALISING and est.ok
+    assert iou_part(est.homography, cam.homography, SIZE, RECT) > 0.95
+    est = tracker.update(edges_of(operator_camera(51)))
+    assert est.state == TRACKING
+
+
+def test_cut_to_another_view_relocalises_in_the_same_frame(calibrator):
+    tracker = Tracker(calibrator)
+    for i in range(3):
+        tracker.update(edges_of(operator_camera(i)))
+    other = PTZCamera(2000.0, np.radians(25), np.radians(-12), [53.0, -42.0, 16.0], SIZE)
+    est = tracker.update(edges_of(other))
+    assert est.state == RELOCALISING and est.ok
+    assert iou_part(est.homography, other.homography, SIZE, RECT) > 0.95
