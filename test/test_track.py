@@ -73,3 +73,23 @@ def test_cut_to_another_view_relocalises_in_the_same_frame(calibrator):
     est = tracker.update(edges_of(other))
     assert est.state == RELOCALISING and est.ok
     assert iou_part(est.homography, other.homography, SIZE, RECT) > 0.95
+
+
+def test_calibrate_sequence_command(calibrator, tmp_path):
+    import json
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    import cv2
+    db_path = tmp_path / "db.npz"
+    calibrator.database.save(db_path)
+    for i in range(6):
+        cv2.imwrite(str(tmp_path / f"f{i:02d}.png"), edges_of(operator_camera(i)))
+    out = subprocess.run([sys.executable, "-m", "sportscal_core.cli", "calibrate", str(tmp_path),
+                          "--edges", "--sequence", "--database", str(db_path)],
+                         cwd=Path(__file__).resolve().parents[1], capture_output=True, text=True,
+                         timeout=300)
+    assert out.returncode == 0, out.stderr
+    states = [json.loads(line)["state"] for line in out.stdout.splitlines()]
+    assert states[0] == RELOCALISING and states[1:].count(TRACKING) >= 4

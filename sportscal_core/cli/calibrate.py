@@ -15,8 +15,10 @@ from ..calibrator_setup import CalibratorSetup
 from ..features import FEATURE_NAMES
 from ..fields import available_sports
 from ..results import estimate_to_json
+from ..track import Tracker
 
 IMAGE_SUFFIXES = (".png", ".jpg", ".jpeg", ".bmp", ".tif", ".tiff", ".webp")
+VIDEO_SUFFIXES = (".mp4", ".avi", ".mkv", ".mov", ".m4v", ".ts")
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
@@ -34,6 +36,9 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
                                                      " (without --database)")
     p.add_argument("--detector", default="classical", help="marking detector for RGB frames")
     p.add_argument("--workers", type=int, default=1, help="parallel processes (default 1)")
+    p.add_argument("--sequence", action="store_true",
+                   help="the inputs are one camera stream in order: track frame to frame "
+                        "(video files are always read as a stream)")
     p.add_argument("--output", "-o", help="JSON-lines file (default: stdout)")
     p.set_defaults(run=run)
 
@@ -44,7 +49,7 @@ def expand_inputs(specs: list[str]) -> list[str]:
     for spec in specs:
         if os.path.isdir(spec):
             paths += sorted(str(p) for p in Path(spec).iterdir()
-                            if p.suffix.lower() in IMAGE_SUFFIXES)
+                            if p.suffix.lower() in IMAGE_SUFFIXES + VIDEO_SUFFIXES)
         elif any(c in spec for c in "*?["):
             paths += sorted(glob.glob(spec))
         elif os.path.isfile(spec):
@@ -79,6 +84,44 @@ def _calibrate_one(args: tuple[str, bool]) -> dict:
     return estimate_to_json(path, _worker.sport, est)
 
 
+def _stream_frames(paths: list[str], edges: bool):
+    """(name, image or None) of each frame in order; video files frame by frame."""
+    for path in paths:
+        if Path(path).suffix.lower() in VIDEO_SUFFIXES:
+            cap = cv2.VideoCapture(path)
+            if not cap.isOpened():
+                raise ValueError(f"cannot open video: {path}")
+            index = 0
+            while True:
+                ok, frame = cap.read()
+                if not ok:
+                    break
+                yield f"{path}#{index}", (cv2.cvtColor(frame, cv2.COLOR_BGR2GRAY) if edges
+                                          else frame)
+                index += 1
+            cap.release()
+        else:
+            img = cv2.imread(path, cv2.IMREAD_GRAYSCALE if edges else cv2.IMREAD_COLOR)
+            yield path, (img if img is not None and img.size else None)
+
+
+def _run_sequence(setup: CalibratorSetup, paths: list[str], edges: bool, out) -> None:
+    """Track the frames as one stream."""
+    cal = setup.loaded()
+    tracker = Tracker(cal)
+    for name, img in _stream_frames(paths, edges):
+        if img is None:
+            r = {"image": name, "ok": False, "sport": cal.sport, "reason": "cannot read image"}
+        else:
+            try:
+                e = img if edges else cal.detector.detect(img).edges
+                r = estimate_to_json(name, cal.sport, tracker.update(e))
+            except ValueError as exc:
+                r = {"image": name, "ok": False, "sport": cal.sport, "reason": str(exc)}
+        out.write(json.dumps(r) + "\n")
+        out.flush()
+
+
 def run(args: argparse.Namespace) -> int:
     paths = expand_inputs(args.inputs)
     if args.workers < 1:
@@ -88,7 +131,11 @@ def run(args: argparse.Namespace) -> int:
     setup.check()  # fail fast (missing database, unknown feature) before any work
     out = open(args.output, "w") if args.output else sys.stdout
     jobs = [(p, args.edges) for p in paths]
+    sequence = args.sequence or any(Path(p).suffix.lower() in VIDEO_SUFFIXES for p in paths)
     try:
+        if sequence:
+            _run_sequence(setup, paths, args.edges, out)
+            return 0
         if args.workers == 1:
             _init_worker(setup)
             results = map(_calibrate_one, jobs)
