@@ -39,6 +39,9 @@ class TrackerConfig:
     """High-confidence frames before the camera centre is fixed (0: never fix it)."""
     center_confidence: float = 0.8
     """Frames at least this confident feed the centre estimate."""
+    same_camera_m: float = 5.0
+    """A pose whose centre is this far from the fixed centre is another camera (a cut): it
+    is tracked with its own centre."""
 
 
 class Tracker:
@@ -75,9 +78,10 @@ class Tracker:
         t1 = time.perf_counter()
         timing = {"observe": 1e3 * (t1 - t0)}
         if self._previous is not None:
-            start = self._previous if self.center is None else replace(self._previous,
-                                                                       center=self.center)
-            cfg = replace(self.config.refine, free_center=self.center is None)
+            fixed = self.center is not None and np.linalg.norm(
+                self._previous.center - self.center) < self.config.same_camera_m
+            start = replace(self._previous, center=self.center) if fixed else self._previous
+            cfg = replace(self.config.refine, free_center=not fixed)
             a = refine(levels, cal.template, [start], cfg)
             t2 = time.perf_counter()
             est = cal.estimate(a, {**timing, "track": 1e3 * (t2 - t1),
