@@ -34,8 +34,10 @@ BUNDLED = Path(sportscal_core.__file__).resolve().parent / "data" / "worldcup_tr
 WORLDCUP = Path(__file__).resolve().parent.parent.parent / "shared" / "data" / "worldcup2014"
 
 # Floors set a bit below the figures measured on the two real frames (colour, 1280x720):
-# frame: (precision, recall, F1, surface IoU) measured 16: 0.930 0.931 0.931 0.957,
-# 17: 0.941 0.884 0.912 0.948.  Mono (gray) input, F1: 16: 0.838, 17: 0.844.
+# frame: (precision, recall, F1, surface IoU) measured 16: 0.942 0.934 0.938 0.956,
+# 17: 0.931 0.882 0.906 0.947.  Mono (gray) input, F1: 16: 0.858, 17: 0.844.
+# (The ground-truth homographies themselves are a few px off in places, e.g. frame 17's near
+# touchline by up to ~8 px, which caps the 3 px scores.)
 REAL_FLOORS = {16: (0.88, 0.88, 0.89, 0.93), 17: (0.89, 0.84, 0.87, 0.92)}
 MONO_F1_FLOOR = 0.78
 

@@ -60,9 +60,11 @@ _REF_WIDTH = 1280.0
 
 @dataclass(frozen=True)
 class ClassicalParams:
-    """Tuning of ``ClassicalDetector`` (defaults measured on WorldCup frames, see the tests).
+    """Tuning of ``ClassicalDetector`` (defaults tuned on the two WorldCup frames and the
+    synthetic frame of ``test/test_detect_classical.py``).
 
-    Pixel sizes are at a 1280 px wide frame unless named ``_work``.
+    Sizes named ``_px`` are pixels of a 1280 px wide frame (scaled to the working resolution;
+    a 1920 px frame of the same view has the same sizes in working pixels).
     """
 
     work_width: int = 640
@@ -92,11 +94,12 @@ class ClassicalParams:
     surface_margin_px: float = 3.0
     """Markings must lie this far inside the surface mask (all around)."""
     top_margin_px: float = 0.0
-    """Markings must lie this far below the surface's top boundary (ad-board bottom edges)."""
+    """Extra cut below the surface's top boundary (0: the ridge test already ignores the step
+    edge at the bottom of the ad boards, and the far touchline often runs close to them)."""
     min_length_px: float = 32.0
     """Connected marking pieces shorter than this (bounding-box diagonal) are dropped."""
     min_area_px: float = 24.0
-    """... and pieces with fewer pixels than this (at 1280 width, area scales with width^2)."""
+    """... and pieces with fewer strong pixels than this (px^2 at 1280 width)."""
 
 
 def _odd(n: float) -> int:
@@ -165,10 +168,16 @@ class ClassicalDetector:
         surf_w = _upsample(surf_s, 2, (ww, wh))
         t2 = time.perf_counter()
 
-        edges_w = self._markings(small, tiny, surf_s, surf_w, dominant, ww / _REF_WIDTH)
+        band, r0 = self._markings(small, tiny, surf_s, surf_w, dominant, ww / _REF_WIDTH)
         t3 = time.perf_counter()
 
-        edges = _upsample(edges_w, k, (w, h))
+        # the markings live in a band of rows (zero above and below it): upsample the band only
+        edges = np.zeros((h, w), np.uint8)
+        if band is not None:
+            y0, y1 = r0 * k, (r0 + band.shape[0]) * k
+            if r0 + band.shape[0] == wh:
+                y1 = h  # the last band row also covers the cropped remainder
+            edges[y0:y1] = _upsample(band, k, (w, y1 - y0))
         surface = _upsample(surf_s, 2 * k, (w, h))
         t4 = time.perf_counter()
         ms = lambda a, b: (b - a) * 1e3  # noqa: E731
@@ -221,7 +230,7 @@ class ClassicalDetector:
         sh = tiny.shape[0]
         hsv = cv2.cvtColor(tiny, cv2.COLOR_BGR2HSV)
         hue, sat, val = hsv[:, :, 0], hsv[:, :, 1], hsv[:, :, 2]
-        ok = ((sat >= p.min_saturation) & (val >= 40)).view(np.uint8)
+        ok = cv2.inRange(hsv, (0, p.min_saturation, 40), (255, 255, 255))
         lower = slice(sh // 2, sh)
         hist = cv2.calcHist([hue[lower]], [0], ok[lower], [180], [0, 180]).ravel()
         if hist.sum() < 0.15 * ok[lower].size:
@@ -281,10 +290,11 @@ class ClassicalDetector:
 
     def _markings(self, small: np.ndarray, tiny: np.ndarray, surf_s: np.ndarray,
                   surf_w: np.ndarray, dominant: int | None, s: float) -> np.ndarray:
-        """uint8 {0, 255} marking mask at the working resolution (s = work px per 1280-px)."""
+        """(uint8 {0, 255} marking mask of the rows r0.. of the working resolution, r0); the
+        rows outside that band hold no markings ((None, 0): none at all).  s = work px per px
+        of a 1280 px wide frame."""
         p = self.params
         wh, ww = small.shape[:2]
-        out = np.zeros((wh, ww), np.uint8)
         # ---- where markings may be: the surface, eroded (and cut below its top boundary)
         e = max(1, int(round(p.surface_margin_px * s)))
         inside = cv2.erode(surf_w, np.ones((2 * e + 1, 2 * e + 1), np.uint8))
@@ -297,12 +307,12 @@ class ClassicalDetector:
         rows = np.flatnonzero(inside.any(axis=1))
         tau = max(1, int(np.ceil(p.max_line_width_px * s / 2.0)) + 1)
         if rows.size == 0 or ww <= 2 * tau + 2:
-            return out
+            return None, 0
         # everything below works on the band of rows holding surface (plus the filter reach)
         pad = 2 * tau + 2
         r0, r1 = max(0, int(rows[0]) - pad), min(wh, int(rows[-1]) + 1 + pad)
         if r1 - r0 <= 2 * tau + 2:
-            return out
+            return None, 0
         band = small[r0:r1]
         inside = inside[r0:r1]
         bh = r1 - r0
@@ -317,18 +327,21 @@ class ClassicalDetector:
         # ---- local grass whiteness (mean over the surface, on a coarse grid) and the ridge
         # threshold relative to it: the same relative contrast in sun and in shadow
         m = surf_s >= 128
-        cell = 16 if min(tiny.shape[:2]) >= 32 else 1  # grid cells of 16x16 tiny pixels
-        gy, gx = tiny.shape[0] // cell, tiny.shape[1] // cell
-        crop = (slice(0, gy * cell), slice(0, gx * cell))  # integer factor: fast area path
-        num = cv2.resize(np.where(m, white_t, 0).astype(np.float32)[crop], (gx, gy),
-                         interpolation=cv2.INTER_AREA)
-        den = cv2.resize(m.astype(np.float32)[crop], (gx, gy), interpolation=cv2.INTER_AREA)
+        sh, sw = tiny.shape[:2]
+        cell = 16 if min(sh, sw) >= 32 else 1  # grid cells of 16x16 tiny pixels
+        gy, gx = -(-sh // cell), -(-sw // cell)  # padded up to whole cells: fast area path
+        num = np.zeros((gy * cell, gx * cell), np.float32)
+        den = np.zeros_like(num)
+        num[:sh, :sw] = np.where(m, white_t, 0)
+        den[:sh, :sw] = m
+        num = cv2.resize(num, (gx, gy), interpolation=cv2.INTER_AREA)
+        den = cv2.resize(den, (gx, gy), interpolation=cv2.INTER_AREA)
         glob = float(white_t[m].mean()) if m.any() else float(white_t.mean())
         bg = np.where(den > 0.05, num / np.maximum(den, 1e-6), glob)
         thr_c = np.clip(np.maximum(p.ridge_abs, p.ridge_rel * bg), 1, 255)
-        thr = cv2.resize(thr_c.astype(np.uint8), (ww, wh), interpolation=cv2.INTER_LINEAR)[r0:r1]
-        bgw = cv2.resize(np.clip(bg, 0, 255).astype(np.uint8), (ww, wh),
-                         interpolation=cv2.INTER_LINEAR)[r0:r1]
+        big = (max(ww, 2 * cell * gx), max(wh, 2 * cell * gy))
+        thr = _upsample(thr_c.astype(np.uint8), 2 * cell, big)[r0:r1, :ww]
+        bgw = _upsample(np.clip(bg, 0, 255).astype(np.uint8), 2 * cell, big)[r0:r1, :ww]
         # ---- ridge of whiteness in four directions; the axis-aligned tests see the image
         # smoothed along the line direction (more signal on faint, distant lines)
         td = max(1, int(round(tau / np.sqrt(2.0))))
@@ -374,10 +387,12 @@ class ClassicalDetector:
         # pixels; specks, short pieces (balls, boots) and weak-only noise are dropped
         ltype = cv2.CV_16U if bh * ww < 4 * 65535 else cv2.CV_32S  # <= N/4 8-connected pieces
         n, lab, stats, _ = cv2.connectedComponentsWithStats(weak, connectivity=8, ltype=ltype)
-        if n > 1:
-            n_strong = np.bincount(lab[strong > 0], minlength=n)
-            diag = np.hypot(stats[:, cv2.CC_STAT_WIDTH], stats[:, cv2.CC_STAT_HEIGHT])
-            keep = (diag >= p.min_length_px * s) & (n_strong >= p.min_area_px * s * s)
-            keep[0] = False
-            out[r0:r1] = np.take(keep.astype(np.uint8) * np.uint8(255), lab)
-        return out
+        if n <= 1:
+            return None, 0
+        n_strong = np.bincount(lab[strong > 0], minlength=n)
+        diag = np.hypot(stats[:, cv2.CC_STAT_WIDTH], stats[:, cv2.CC_STAT_HEIGHT])
+        keep = (diag >= p.min_length_px * s) & (n_strong >= p.min_area_px * s * s)
+        keep[0] = False
+        if not keep.any():
+            return None, 0
+        return np.take(keep.astype(np.uint8) * np.uint8(255), lab), r0
