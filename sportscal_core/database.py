@@ -43,6 +43,8 @@ __all__ = ["FORMAT", "FeatureDatabase", "build_database", "default_cache_dir",
 
 FORMAT = "sportscal-feature-db-v1"
 _QUERY_BLOCK = 1 << 24  # floats of the (queries x database) distance block
+_GEMM_MIN_QUERIES = 16  # fewer queries: blocked single-threaded gemv (see FeatureDatabase._dots)
+_GEMV_BLOCK = 1 << 17  # elements per gemv block: OpenBLAS stays on the calling thread below ~2^18
 
 
 @dataclass(eq=False)
@@ -70,7 +72,7 @@ class FeatureDatabase:
             raise ValueError(f"database needs features (N, D) and cameras (N, 7), got "
                              f"{self.features.shape} and {self.cameras.shape}")
         self.image_size = (int(self.image_size[0]), int(self.image_size[1]))
-        self._sq = np.einsum("ij,ij->i", self.features, self.features)
+        self._half_sq = 0.5 * np.einsum("ij,ij->i", self.features, self.features)
 
     def __len__(self) -> int:
         return len(self.features)
@@ -96,24 +98,39 @@ class FeatureDatabase:
             raise ValueError("query on an empty database")
         k = max(1, min(int(k), n))
         idx = np.empty((len(q), k), dtype=np.int64)
-        dist = np.empty((len(q), k), dtype=np.float32)
-        qsq = np.einsum("ij,ij->i", q, q)
         block = max(1, _QUERY_BLOCK // n)
         for s in range(0, len(q), block):
             e = min(s + block, len(q))
-            d = q[s:e] @ self.features.T  # (b, N)
-            d *= -2.0
-            d += self._sq[None, :]
-            d += qsq[s:e, None]
-            if k < n:
-                part = np.argpartition(d, k - 1, axis=1)[:, :k]
-            else:
-                part = np.broadcast_to(np.arange(n), (e - s, n))
-            pd = np.take_along_axis(d, part, axis=1)
-            order = np.argsort(pd, axis=1, kind="stable")
+            # rank by |x|^2 / 2 - q.x: the squared distance less constants of the query
+            score = self._dots(q[s:e])  # (b, N)
+            np.subtract(self._half_sq, score, out=score)
+            if k == 1:
+                idx[s:e, 0] = np.argmin(score, axis=1)
+                continue
+            part = (np.argpartition(score, k - 1, axis=1)[:, :k] if k < n
+                    else np.broadcast_to(np.arange(n), (e - s, n)))
+            order = np.argsort(np.take_along_axis(score, part, axis=1), axis=1, kind="stable")
             idx[s:e] = np.take_along_axis(part, order, axis=1)
-            dist[s:e] = np.maximum(np.take_along_axis(pd, order, axis=1), 0.0)
+        diff = self.features[idx] - q[:, None, :]  # exact distances of the k selected
+        dist = np.einsum("qkd,qkd->qk", diff, diff).astype(np.float32)
         return idx, dist
+
+    def _dots(self, q: np.ndarray) -> np.ndarray:
+        """(b, N) dot products of queries with every database feature.
+
+        Few queries: one matrix-vector product per block of rows, each small enough for
+        OpenBLAS to run it on the calling thread (a multi-threaded call waits ~8-12 ms for its
+        helper threads on a busy 2-core machine, 30x the work). Many: one GEMM.
+        """
+        n = len(self)
+        if len(q) >= _GEMM_MIN_QUERIES:
+            return q @ self.features.T
+        out = np.empty((len(q), n), dtype=np.float32)
+        rows = max(1, _GEMV_BLOCK // self.dim)
+        for i in range(len(q)):
+            for s in range(0, n, rows):
+                np.dot(self.features[s:s + rows], q[i], out=out[i, s:s + rows])
+        return out
 
     def camera_batch(self, indices: np.ndarray | None = None) -> CameraBatch:
         """The cameras (all, or ``indices``) as a :class:`CameraBatch` at ``image_size``."""
