@@ -7,7 +7,6 @@ from pathlib import Path
 
 from .database import FeatureDatabase, load_or_build_default
 from .detect import load_detector
-from .features import load_feature
 from .fields import load_template
 from .pipeline import Calibrator, CalibratorConfig
 

@@ -386,7 +386,7 @@ def _clipped_polygons(
     Returns ``polys`` (fixed-point int32 (k, 2) arrays with >= 3 vertices, ordered by image) and
     ``offsets`` (n+1,) so that image ``i`` owns ``polys[offsets[i]:offsets[i+1]]``.
     """
-    n, T = len(Hn), pts.shape[1]
+    n = len(Hn)
     V = (Hn @ pts).transpose(0, 2, 1).reshape(-1, 3)
     gid = (np.arange(n)[:, None] * n_poly + pid[None, :]).ravel()
     c, o = _planes(w, h, guard)

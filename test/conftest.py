@@ -62,3 +62,17 @@ def ros_env(tmp_path) -> dict:
         'PYTHONUNBUFFERED': '1',
     })
     return env
+
+
+@pytest.fixture(scope="session")
+def prior():
+    """The bundled WorldCup soccer venue prior."""
+    from sportscal_core.prior import load_prior
+    return load_prior("worldcup")
+
+
+@pytest.fixture(scope="session")
+def template():
+    """The default soccer field template."""
+    from sportscal_core.fields import load_template
+    return load_template("soccer")

@@ -13,20 +13,8 @@ from sportscal_core.database import (FeatureDatabase, build_database, default_da
                                      load_or_build_default)
 from sportscal_core.engine import render_edges
 from sportscal_core.features import HogFeature, SiameseBranch, load_feature, save_siamese
-from sportscal_core.fields import load_template
-from sportscal_core.prior import load_prior
 
 N = 300
-
-
-@pytest.fixture(scope="module")
-def prior():
-    return load_prior("worldcup")
-
-
-@pytest.fixture(scope="module")
-def template():
-    return load_template("soccer")
 
 
 @pytest.fixture(scope="module")

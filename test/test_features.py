@@ -15,20 +15,8 @@ from sportscal_core.features import (EdgeFeature, HogFeature, SiameseBranch, Sia
 from sportscal_core.features.training import (PairSampler, TrainConfig, augment_edges,
                                               checkpoint_path, contrastive_loss, similar,
                                               train_siamese)
-from sportscal_core.fields import load_template
-from sportscal_core.prior import load_prior
 
 SIZE = (320, 180)
-
-
-@pytest.fixture(scope="module")
-def prior():
-    return load_prior("worldcup")
-
-
-@pytest.fixture(scope="module")
-def template():
-    return load_template("soccer")
 
 
 def _cams(a: np.ndarray) -> CameraBatch:

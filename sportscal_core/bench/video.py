@@ -107,7 +107,7 @@ def run(args: argparse.Namespace) -> int:
     print(f"{args.sequences} sequences x {args.frames} frames (1280x720, {FPS:g} fps), "
           f"database {len(db)} poses ({feature.name})")
     print(f"IoU_part mean {100 * ious.mean():.2f} %, median {100 * np.median(ious):.2f} %")
-    print(f"states: " + ", ".join(f"{k} {states.count(k)}" for k in sorted(set(states))))
+    print("states: " + ", ".join(f"{k} {states.count(k)}" for k in sorted(set(states))))
     print(f"cuts: first frame right (IoU_part >= 0.95, trusted) in {sum(cut_first)} of "
           f"{len(cut_first)}; trusted poses with IoU_part < 0.8: {wrong_trusted}")
     print(f"jitter (std of frame-to-frame change of estimate - truth), deg: raw pan "
