@@ -34,6 +34,8 @@ INPUT_SIZE = (320, 180)
 """(width, height) of the network input."""
 DEFAULT_CHANNELS = (4, 8, 16, 32, 16)
 FEATURE_DIM = 16
+SINGLE_THREAD_BELOW = 8
+"""Batches up to this many images are embedded on one thread."""
 MODEL_DIR = Path(__file__).resolve().parent.parent / "models"
 """Bundled weights: ``siamese_<sport>.pt``."""
 
@@ -104,12 +106,23 @@ class SiameseFeature:
         self.batch = int(batch)
 
     def embed(self, edges: np.ndarray) -> np.ndarray:
-        """(N, 16) float32 unit features of uint8 edge images (h, w) / (N, h, w), any size."""
+        """(N, 16) float32 unit features of uint8 edge images (h, w) / (N, h, w), any size.
+
+        A few images (the per-frame path) run on one thread: the network is so small that
+        thread hand-offs cost more than they save (measured 3.8 ms vs 78 ms per frame on a
+        busy 2-core machine)."""
         e = prepare_edges(edges, self.input_size)
         out = np.empty((len(e), self.dim), dtype=np.float32)
-        with torch.inference_mode():
-            for s in range(0, len(e), self.batch):
-                out[s:s + self.batch] = self.net(images_to_tensor(e[s:s + self.batch])).numpy()
+        threads = torch.get_num_threads()
+        if len(e) <= SINGLE_THREAD_BELOW:
+            torch.set_num_threads(1)
+        try:
+            with torch.inference_mode():
+                for s in range(0, len(e), self.batch):
+                    out[s:s + self.batch] = self.net(
+                        images_to_tensor(e[s:s + self.batch])).numpy()
+        finally:
+            torch.set_num_threads(threads)
         return out
 
     def describe(self) -> dict:
