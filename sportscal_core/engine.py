@@ -117,7 +117,7 @@ def _build_prepared(template: Any) -> _Prepared:
     polys = [p for p in polys if len(p) >= 2]
     if not polys:
         raise ValueError(f"template {getattr(template, 'sport', '?')!r} has no polylines")
-    polys = [p[_rdp_keep(p, SIMPLIFY_TOL_M)] for p in polys]
+    polys = [p[rdp_keep(p, SIMPLIFY_TOL_M)] for p in polys]
     pts = np.concatenate(polys)
     poly_id = np.repeat(np.arange(len(polys)), [len(p) for p in polys])
     seg_ok = poly_id[:-1] == poly_id[1:]
@@ -150,7 +150,7 @@ def _build_prepared(template: Any) -> _Prepared:
     )
 
 
-def _rdp_keep(p: np.ndarray, tol: float) -> np.ndarray:
+def rdp_keep(p: np.ndarray, tol: float) -> np.ndarray:
     """Indices of the points of polyline ``p`` kept by Ramer-Douglas-Peucker at ``tol`` (m)."""
     keep = np.zeros(len(p), dtype=bool)
     keep[0] = keep[-1] = True
