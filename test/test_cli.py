@@ -89,6 +89,15 @@ def test_bad_input_is_one_line_and_exit_2(tmp_path, args, message):
     assert len(out.stderr.strip().splitlines()) == 1
 
 
-def test_demo_writes_overlay(tmp_path):
-    assert main(["demo", "--output", str(tmp_path)]) == 0
-    assert cv2.imread(str(tmp_path / "overlay.png")).shape == (720, 1280, 3)
+def test_demo_calibrates_the_bundled_frame(tmp_path):
+    from sportscal_core.database import build_database
+    from sportscal_core.features import load_feature
+    db = tmp_path / "db.npz"
+    build_database(load_feature("hog"), "worldcup", n=3000, seed=1, progress=False).save(db)
+    out = run_cli("demo", "--output", str(tmp_path / "demo"), "--database", str(db))
+    assert out.returncode == 0, out.stderr
+    assert cv2.imread(str(tmp_path / "demo" / "overlay.png")).shape == (720, 1280, 3)
+    record = json.loads((tmp_path / "demo" / "calibration.json").read_text())
+    assert record["ok"] is True
+    iou = float(out.stdout.split("IoU_part ")[1].split(",")[0])
+    assert iou > 0.9
