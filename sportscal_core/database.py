@@ -186,10 +186,11 @@ class FeatureDatabase:
             if not np.all(np.isfinite(features)) or not np.all(np.isfinite(cameras)):
                 raise ValueError("non-finite values")
             info = meta["feature"]
-            if not isinstance(info, dict) or features.ndim != 2 \
-                    or features.shape[1] != int(info.get("dim", -1)):
+            if not isinstance(info, dict):
+                raise ValueError("no feature description")
+            if features.ndim != 2 or features.shape[1] != int(info.get("dim", -1)):
                 raise ValueError(f"features {features.shape} do not match the feature "
-                                 f"description (dim {info.get('dim') if isinstance(info, dict) else '?'})")
+                                 f"description (dim {info.get('dim')})")
             return cls(features, cameras, tuple(meta["image_size"]), str(meta["sport"]),
                        dict(meta["prior"]), dict(info), dict(meta.get("meta") or {}))
         except (ValueError, KeyError, TypeError, json.JSONDecodeError) as exc:

@@ -146,7 +146,15 @@ def test_default_database_cache(tmp_path, monkeypatch, capsys, feature):
     np.testing.assert_array_equal(rebuilt.cameras, first.cameras)
 
 
-def test_build_db_cli(tmp_path, capsys):
+@pytest.fixture
+def keep_threads():
+    """The CLI sets torch's thread count for the process: restore it afterwards."""
+    before = torch.get_num_threads()
+    yield
+    torch.set_num_threads(before)
+
+
+def test_build_db_cli(tmp_path, capsys, keep_threads):
     out = tmp_path / "hog.npz"
     rc = main(["build-db", "--sport", "soccer", "--prior", "worldcup", "--size", "64",
                "--feature", "hog", "--out", str(out), "--seed", "0", "--quiet"])
@@ -159,10 +167,10 @@ def test_build_db_cli(tmp_path, capsys):
     assert "unknown feature" in capsys.readouterr().err
 
 
-def test_train_features_cli(tmp_path, capsys):
+def test_train_features_cli(tmp_path, capsys, keep_threads):
     out = tmp_path / "tiny.pt"
     args = ["train-features", "--sport", "soccer", "--prior", "worldcup", "--out", str(out),
-            "--steps", "2", "--batch", "4", "--seed", "1", "--quiet"]
+            "--steps", "2", "--batch", "4", "--seed", "1", "--threads", "1", "--quiet"]
     assert main(args) == 0 and out.is_file()
     assert "final loss" in capsys.readouterr().out
     args[args.index("--steps") + 1] = "3"

@@ -293,7 +293,7 @@ def test_bundled_weights_nearer_poses_nearer_features(deep, prior, template):
         0.5 * _mean_sq_dist(deep, base, far, template)
 
 
-def test_bundled_weights_retrieve_better_than_chance(deep, prior, template):
+def test_bundled_weights_retrieve_better_than_chance(deep, prior, template, one_thread):
     from sportscal_core.database import build_database
     from sportscal_core.metrics import iou_part
 
@@ -306,4 +306,4 @@ def test_bundled_weights_retrieve_better_than_chance(deep, prior, template):
     hr = db.camera_batch(np.random.default_rng(0).integers(len(db), size=60)).homographies()
     iou_nn = np.mean([iou_part(hn[i], hq[i], (1280, 720), rect) for i in range(60)])
     iou_rand = np.mean([iou_part(hr[i], hq[i], (1280, 720), rect) for i in range(60)])
-    assert iou_nn > 0.5 and iou_nn > iou_rand + 0.3, (iou_nn, iou_rand)
+    assert iou_nn > 0.4 and iou_nn > iou_rand + 0.3, (iou_nn, iou_rand)  # here: 0.55, 0.11

@@ -20,7 +20,9 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
                                  "$SPORTSCAL_CACHE or ~/.cache/sportscal)")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--batch", type=int, default=1024, help="poses rendered per batch")
-    p.add_argument("--threads", type=int, default=2, help="torch CPU threads (default 2)")
+    p.add_argument("--threads", type=int, default=1,
+                   help="torch CPU threads for the embedding (default 1: on a busy 2-core "
+                        "machine 2 threads wait on each other and run ~2x slower)")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(run=run)
 
