@@ -53,9 +53,11 @@ class RefineConfig:
     truncation_px: tuple[float, ...] = (160.0, 48.0)
     """Distance truncation of each level, px of a 1280-wide frame: wide on coarse levels for
     a wide basin, the paper's 30-50 px on the finest."""
-    schedule: tuple[tuple[int, int, int], ...] = ((0, 3, 4), (0, 5, 2), (1, 6, 1))
-    """Camera stages (level index, most LM iterations, candidates kept after it): every
-    start is refined briefly on the coarsest level, the best few further, the best on."""
+    schedule: tuple[tuple[int, int, int, bool], ...] = ((0, 3, 4, False), (0, 5, 2, True),
+                                                         (1, 6, 1, True))
+    """Camera stages (level index, most LM iterations, candidates kept after it, centre
+    free): every start is refined briefly on the coarsest level with its centre fixed, the
+    best few further, the best on."""
     polish_iterations: int = 3
     """8-parameter homography iterations at the finest level (0: camera only)."""
     max_model_points: tuple[int, ...] = (250, 600)
@@ -68,8 +70,7 @@ class RefineConfig:
     backward_weight: float = 1.0
     """Weight of the backward term relative to the forward term."""
     free_center: bool = True
-    """Let the camera centre move after the coarsest level (where only f, pan, tilt and roll
-    move)."""
+    """Let the camera centre move in the stages that free it (False: never)."""
 
 
 @dataclass(frozen=True)
@@ -399,12 +400,12 @@ def _homography_fns(m0: np.ndarray):
 
 
 def refine_level(levels: list[DistanceLevel], template: FieldTemplate, cams: list[PTZCamera],
-                 index: int, iterations: int, config: RefineConfig = RefineConfig()
-                 ) -> tuple[list[PTZCamera], np.ndarray]:
+                 index: int, iterations: int, config: RefineConfig = RefineConfig(),
+                 free_center: bool = True) -> tuple[list[PTZCamera], np.ndarray]:
     """Refine cameras (all at once) at pyramid level ``index``; returns them and their costs."""
     level = levels[index]
     prob = _LevelProblem(level, template_model(template), config, index)
-    free = config.free_center and index > 0
+    free = config.free_center and free_center
     centers = np.array([c.center for c in cams])
     to_m, dm_dp = _camera_fns(centers, cams[0].image_size, cams[0].base_tilt, level.scale)
     prob.restrict_to_view(to_m(_camera_arrays(cams, free)))
@@ -432,8 +433,8 @@ def refine(levels: list[DistanceLevel], template: FieldTemplate, cams: list[PTZC
     full-resolution frame."""
     if not cams:
         raise ValueError("refine needs at least one starting camera")
-    for index, iterations, keep in config.schedule:
-        cams, cost = refine_level(levels, template, cams, index, iterations, config)
+    for index, iterations, keep, free in config.schedule:
+        cams, cost = refine_level(levels, template, cams, index, iterations, config, free)
         order = np.argsort(cost)[:keep]
         cams = [cams[i] for i in order]
     cam = cams[0]

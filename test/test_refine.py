@@ -101,7 +101,7 @@ def test_wrong_pose_scores_low_quality(cameras):
     far = PTZCamera(cam.focal_length, cam.pan + np.radians(40), cam.tilt - np.radians(5),
                     cam.center, SIZE)
     a = refine(observe(edges), TEMPLATE, [far], RefineConfig(
-        schedule=((0, 1, 1), (1, 1, 1)), polish_iterations=0))
+        schedule=((0, 1, 1, False), (1, 1, 1, True)), polish_iterations=0))
     assert a.precision < 0.5 or a.recall < 0.5
 
 
