@@ -53,11 +53,12 @@ class RefineConfig:
     truncation_px: tuple[float, ...] = (160.0, 48.0)
     """Distance truncation of each level, px of a 1280-wide frame: wide on coarse levels for
     a wide basin, the paper's 30-50 px on the finest."""
-    schedule: tuple[tuple[int, int, int, bool], ...] = ((0, 3, 4, False), (0, 5, 2, True),
+    schedule: tuple[tuple[int, int, int, bool], ...] = ((0, 3, 4, False), (0, 5, 2, False),
                                                          (1, 6, 1, True))
     """Camera stages (level index, most LM iterations, candidates kept after it, centre
     free): every start is refined briefly on the coarsest level with its centre fixed, the
-    best few further, the best on."""
+    best few further, the best on the finer level with its centre free (freeing it on the
+    coarse level too made no difference on ``bench synthetic``)."""
     polish_iterations: int = 3
     """8-parameter homography iterations at the finest level (0: camera only)."""
     max_model_points: tuple[int, ...] = (250, 600)
