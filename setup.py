@@ -31,9 +31,12 @@ VERSION = _package_xml.findtext('version')
 
 CONSOLE_SCRIPTS = [
     'sportscal = sportscal_core.cli:main',
-    # ROS nodes: add them here once their modules exist, e.g.
-    #   'detector = sportscal_ros.detector_node:main',
-    #   'calibrator = sportscal_ros.calibrator_node:main',
+    # ROS nodes (`ros2 run sportscal_ros detector|calibrator`) and the ROS-side tools.
+    'detector = sportscal_ros.detector_node:main',
+    'calibrator = sportscal_ros.calibrator_node:main',
+    'sportscal-bringup = sportscal_ros.bringup:main',
+    'sportscal-bag = sportscal_ros.cli:main',
+    'sportscal-main-job = sportscal_ros.main_job:main',
     # Every entry here automatically gets a lib/sportscal_ros/<name> shim in wheels.
 ]
 

@@ -171,6 +171,32 @@ def test_pip_install_layout(pip_prefix):
     assert (site / 'sportscal_ros' / 'image_conversion.py').is_file()
 
 
+ROS_EXECUTABLES = ('detector', 'calibrator', 'sportscal-bringup', 'sportscal-bag',
+                   'sportscal-main-job')
+
+
+def _check_ros_files(prefix: Path):
+    share = prefix / 'share' / PKG
+    assert (share / 'config' / 'sportscal.yaml').is_file(), 'parameter file not installed'
+    assert (share / 'launch' / 'sportscal.launch.py').is_file(), 'launch file not installed'
+
+
+def test_pip_install_ros_executables(pip_prefix):
+    """`ros2 run sportscal_ros detector|calibrator|...` and `ros2 launch` find their files."""
+    _check_ros_files(pip_prefix)
+    for exe in ROS_EXECUTABLES:
+        assert (pip_prefix / 'bin' / exe).is_file(), f'bin/{exe} missing'
+        shim = _ros2_run_lookup(pip_prefix, exe)
+        assert f'../../bin/{exe}' in shim.read_text()
+
+
+def test_colcon_style_ros_executables(colcon_prefix):
+    _check_ros_files(colcon_prefix)
+    for exe in ROS_EXECUTABLES:
+        script = _ros2_run_lookup(colcon_prefix, exe)
+        assert 'console_scripts' in script.read_text()
+
+
 def test_wheel_ships_every_file_of_the_packages(pip_prefix, source_copy):
     """Data inside sportscal_core/ (templates, priors, models, the demo sample) must be in
     setup.py's package_data, or the package works from the source tree only."""

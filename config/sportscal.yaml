@@ -1,0 +1,39 @@
+# Parameters of the sportscal nodes (msg_docs/detector.md, msg_docs/calibrator.md).
+#   detector   --ros-args --params-file config/sportscal.yaml
+#   calibrator --ros-args --params-file config/sportscal.yaml -p database:=/path/db.npz
+#   sportscal-bringup --params-file config/sportscal.yaml -p compressed:=true
+#
+# One wildcard section (any node name, any namespace, e.g. /camera/calibrator): each node
+# takes the parameters it declares and ignores the others. Keeping them all under /** is what
+# lets a command-line `-p name:=value` override a value of this file (rcl gives node-specific
+# file entries precedence over a plain -p; `-p calibrator:name:=value` targets one node).
+/**:
+  ros__parameters:
+    # ---- both nodes
+    # true: the detector subscribes image/compressed (sensor_msgs/CompressedImage) and the
+    # calibrator reads image/compressed for its overlay; false: image (sensor_msgs/Image).
+    compressed: false
+    # Period of /diagnostics (s), 0.1..60.
+    diagnostics_period_s: 1.0
+
+    # ---- detector
+    # Marking detector (sportscal_core.detect registry name).
+    detector: classical
+
+    # ---- calibrator
+    # Field template / sport: soccer, volleyball, basketball, ice_hockey, tennis.
+    sport: soccer
+    # Venue prior (name or YAML path) for building the default database; "" = the sport's own.
+    prior: ""
+    # Feature-pose database (.npz from `sportscal build-db`); "" = the sport's cached default
+    # database (built once on first use: 100k poses, minutes).
+    database: ""
+    # Feature of the default database: deep (bundled siamese network) or hog.
+    feature: deep
+    # Frames below this alignment confidence (0..1) publish no pose.
+    confidence_threshold: 0.5
+    # Database neighbours refined per frame when relocalising (1..256).
+    top_k: 16
+    # Refine each frame from the previous one (frame-to-frame tracking), retrieving only when
+    # that fails; false: every frame by retrieval (slower).
+    tracking: true

@@ -1,0 +1,323 @@
+"""The ``calibrator`` node: edge images in, the broadcast camera out.
+
+Subscribes ``edges`` (sensor_msgs/Image mono8, keep-last 1, best-effort). Every frame is
+calibrated by ``sportscal_core.track.Tracker`` (refined from the previous frame, relocalised by
+database retrieval when that fails; ``tracking: false``: ``Calibrator.calibrate`` every frame).
+For every frame it processes it publishes, reliable depth 10, with the edge image's stamp:
+
+* ``calibration_status`` (diagnostic_msgs/DiagnosticArray): one status per processed frame,
+  trusted or not (ok, reason, confidence, state, pan/tilt/focal, timings);
+
+and, only when the frame is trusted (``ok``):
+
+* ``camera_pose`` (geometry_msgs/PoseStamped, frame ``field``), ``camera_info``
+  (sensor_msgs/CameraInfo), ``ptz`` (sensor_msgs/JointState ``pan``, ``tilt``, rad) and
+  ``homography`` (std_msgs/Float64MultiArray, H_field_to_image row-major 3x3);
+
+``overlay`` (sensor_msgs/Image bgr8, the template drawn on the frame) only while something
+subscribes to it (the node then subscribes ``image`` or ``image/compressed`` to get the
+frames), and ``/diagnostics`` every ``diagnostics_period_s``. The database and feature are
+loaded once at start-up; a node that cannot load them exits with status 1. Conventions:
+msg_docs/calibrator.md and msg_docs/frames.md.
+"""
+from __future__ import annotations
+
+import threading
+import time
+import traceback
+from collections import Counter, deque
+from dataclasses import replace
+
+import cv2
+import numpy as np
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+from geometry_msgs.msg import PoseStamped
+from rcl_interfaces.msg import SetParametersResult
+from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
+from rclpy.node import Node
+from sensor_msgs.msg import CameraInfo, CompressedImage, Image, JointState
+from std_msgs.msg import Float64MultiArray
+
+from sportscal_core.calibrator_setup import CalibratorSetup
+from sportscal_core.pipeline import CalibratorConfig
+from sportscal_core.track import Tracker
+from sportscal_ros.conversions import (camera_info_msg, copy_header, diagnostic_array,
+                                       homography_msg, joint_state_msg, make_status, pose_msg,
+                                       stamp_ns)
+from sportscal_ros.image_conversion import (ImageConversionError, array_to_image,
+                                            compressed_to_array, image_to_array)
+from sportscal_ros.node_common import (INPUT_QOS, OUTPUT_QOS, FrameStats, StartupError,
+                                       classify_image_error, declare, run_node)
+
+LOG_THROTTLE_S = 5.0
+OVERLAY_CACHE = 32
+"""Frames kept to pair with edge images for the overlay (about 1 s at 30 fps)."""
+
+
+class CalibratorNode(Node):
+    """Thin wrapper of ``sportscal_core.pipeline.Calibrator``."""
+
+    def __init__(self, node_name: str = "calibrator", **node_kwargs):
+        super().__init__(node_name, **node_kwargs)
+        t0 = time.perf_counter()
+        self.sport = declare(self, "sport", "soccer",
+                             "field template / sport (soccer, volleyball, basketball, "
+                             "ice_hockey, tennis)", read_only=True)
+        self.prior = declare(self, "prior", "",
+                             "venue prior name or YAML path, used when the default database "
+                             "is built (empty: the sport's bundled prior)", read_only=True)
+        self.database = declare(self, "database", "",
+                                "feature-pose database (.npz); empty: the sport's cached "
+                                "default, built on first use (minutes)", read_only=True)
+        self.feature = declare(self, "feature", "deep",
+                               "edge feature of the default database (deep or hog; a given "
+                               "database records its own)", read_only=True)
+        threshold = declare(self, "confidence_threshold", 0.5,
+                            "frames whose alignment confidence is below this are not "
+                            "calibrated (no pose published)", low=0.0, high=1.0)
+        top_k = declare(self, "top_k", 16, "database neighbours refined per frame",
+                        low=1, high=256)
+        self.tracking = declare(self, "tracking", True,
+                                "refine each frame from the previous one (sportscal_core.track)"
+                                " and retrieve only when that fails; false: every frame by "
+                                "retrieval", read_only=True)
+        self.compressed = declare(self, "compressed", False,
+                                  "for the overlay: subscribe image/compressed instead of image",
+                                  read_only=True)
+        self.period = declare(self, "diagnostics_period_s", 1.0,
+                              "period of /diagnostics messages (s)", low=0.1, high=60.0)
+
+        setup = CalibratorSetup(sport=self.sport, prior=self.prior or None,
+                                database=self.database or None, feature=self.feature,
+                                detector=None,
+                                config=CalibratorConfig(top_k=top_k,
+                                                        confidence_threshold=threshold))
+        what = self.database or f"the default {self.sport} database ({self.feature})"
+        self.get_logger().info(f"loading {what} ...")
+        try:
+            setup.check()
+            self.calibrator = setup.loaded()
+        except (OSError, ValueError, KeyError, RuntimeError) as exc:
+            raise StartupError(f"cannot load {what}: {exc}") from exc
+        self.template = self.calibrator.template
+        self.tracker = Tracker(self.calibrator) if self.tracking else None
+        self._last_stamp = None
+        db = self.calibrator.database
+
+        self.stats = FrameStats()
+        self.outcomes: Counter = Counter()
+        self._confidences: deque = deque(maxlen=100)
+        self._last = None  # last CameraEstimate
+        self._frames: deque = deque(maxlen=OVERLAY_CACHE)
+        self._lock = threading.Lock()
+
+        main_group = MutuallyExclusiveCallbackGroup()
+        self._image_group = MutuallyExclusiveCallbackGroup()
+        self.pose_pub = self.create_publisher(PoseStamped, "camera_pose", OUTPUT_QOS)
+        self.info_pub = self.create_publisher(CameraInfo, "camera_info", OUTPUT_QOS)
+        self.ptz_pub = self.create_publisher(JointState, "ptz", OUTPUT_QOS)
+        self.h_pub = self.create_publisher(Float64MultiArray, "homography", OUTPUT_QOS)
+        self.overlay_pub = self.create_publisher(Image, "overlay", OUTPUT_QOS)
+        self.status_pub = self.create_publisher(DiagnosticArray, "calibration_status",
+                                                OUTPUT_QOS)
+        self.diag_pub = self.create_publisher(DiagnosticArray, "/diagnostics", OUTPUT_QOS)
+        self.image_sub = None
+        self.sub = self.create_subscription(Image, "edges", self._on_edges, INPUT_QOS,
+                                            callback_group=main_group)
+        self.timer = self.create_timer(self.period, self._publish_diagnostics,
+                                       callback_group=main_group)
+        self.overlay_timer = self.create_timer(0.5, self._update_image_subscription,
+                                               callback_group=main_group)
+        self.add_on_set_parameters_callback(self._on_parameters)
+        self.db_info = (f"{self.database or 'default'} ({len(db)} poses, feature "
+                        f"{db.feature_info.get('name', db.feature_info.get('kind', '?'))})")
+        self.get_logger().info(
+            f"calibrator ready in {time.perf_counter() - t0:.2f} s: sport {self.sport}, "
+            f"database {self.db_info}, top_k {top_k}, confidence_threshold {threshold}, "
+            f"tracking {'on' if self.tracking else 'off'}; "
+            f"input {self.sub.topic_name}")
+
+    # ------------------------------------------------------------------ parameters
+    def _on_parameters(self, params) -> SetParametersResult:
+        config = self.calibrator.config
+        for p in params:
+            if p.name == "confidence_threshold":
+                config = replace(config, confidence_threshold=float(p.value))
+            elif p.name == "top_k":
+                config = replace(config, top_k=int(p.value))
+        self.calibrator.config = config
+        return SetParametersResult(successful=True)
+
+    # ------------------------------------------------------------------ overlay input
+    def _update_image_subscription(self) -> None:
+        wanted = self.overlay_pub.get_subscription_count() > 0
+        if wanted and self.image_sub is None:
+            if self.compressed:
+                self.image_sub = self.create_subscription(
+                    CompressedImage, "image/compressed", self._on_frame, INPUT_QOS,
+                    callback_group=self._image_group)
+            else:
+                self.image_sub = self.create_subscription(
+                    Image, "image", self._on_frame, INPUT_QOS, callback_group=self._image_group)
+            self.get_logger().info(f"overlay subscribed: reading {self.image_sub.topic_name}")
+        elif not wanted and self.image_sub is not None:
+            self.destroy_subscription(self.image_sub)
+            self.image_sub = None
+            with self._lock:
+                self._frames.clear()
+
+    def _on_frame(self, msg) -> None:
+        with self._lock:
+            self._frames.append((stamp_ns(msg.header), msg))
+
+    def _frame_for(self, stamp: int):
+        with self._lock:
+            for s, msg in reversed(self._frames):
+                if s == stamp:
+                    return msg
+        return None
+
+    def _publish_overlay(self, header, estimate) -> None:
+        msg = self._frame_for(stamp_ns(header))
+        if msg is None:
+            self.outcomes["overlay_without_frame"] += 1
+            return
+        try:
+            frame = compressed_to_array(msg) if isinstance(msg, CompressedImage) \
+                else image_to_array(msg)
+        except ImageConversionError:
+            return
+        if frame.ndim == 2:
+            frame = cv2.cvtColor(frame, cv2.COLOR_GRAY2BGR)
+        from sportscal_core.overlay import draw_overlay
+        if estimate is not None and estimate.ok:
+            out = draw_overlay(frame, estimate.homography, self.template)
+        else:
+            out = frame.copy()
+            reason = estimate.reason if estimate is not None else "not calibrated"
+            cv2.putText(out, f"not calibrated: {reason}", (20, 40), cv2.FONT_HERSHEY_SIMPLEX,
+                        1.0, (0, 0, 255), 2, cv2.LINE_AA)
+        self.overlay_pub.publish(array_to_image(out, "bgr8", header=copy_header(header)))
+
+    # ------------------------------------------------------------------ frames
+    def _skip(self, reason: str, text: str) -> None:
+        self.stats.skipped(reason)
+        self.get_logger().warning(f"skipping edge image ({reason}): {text}",
+                                  throttle_duration_sec=LOG_THROTTLE_S)
+
+    def _on_edges(self, msg: Image) -> None:
+        t = self.stats.arrived()
+        if msg.encoding != "mono8":
+            self._skip("edges_not_mono8", f"edge images must be mono8, got '{msg.encoding}'")
+            return
+        try:
+            edges = image_to_array(msg)
+        except ImageConversionError as exc:
+            self._skip(classify_image_error(str(exc)), str(exc))
+            return
+        stamp = stamp_ns(msg.header)
+        if self.tracker is not None and self._last_stamp is not None \
+                and stamp < self._last_stamp:
+            self.tracker.reset()  # time went backwards (a replayed bag): a new sequence
+        self._last_stamp = stamp
+        try:
+            est = self.tracker.update(edges) if self.tracker is not None \
+                else self.calibrator.calibrate(edges)
+        except ValueError as exc:  # e.g. another aspect ratio than the database
+            self._skip("bad_edges", str(exc))
+            return
+        except Exception as exc:  # noqa: BLE001 - one bad frame must not stop the node
+            self._skip("internal_error", f"{exc!r}\n{traceback.format_exc(limit=3)}")
+            return
+        header = msg.header
+        self._last = est
+        self._confidences.append(est.confidence)
+        h, w = edges.shape
+        trusted = bool(est.ok and est.camera is not None and est.homography is not None)
+        if trusted:
+            camera = est.camera if tuple(est.camera.image_size) == (w, h) \
+                else est.camera.scaled((w, h))
+            try:
+                outputs = (pose_msg(camera, header),
+                           camera_info_msg(camera.focal_length, w, h, header),
+                           joint_state_msg(camera.pan, camera.tilt, header),
+                           homography_msg(est.homography))
+            except ValueError as exc:
+                trusted, est = False, replace(est, ok=False, reason=f"invalid result ({exc})")
+        self.outcomes["calibrated" if trusted else est.reason or "not calibrated"] += 1
+        self.status_pub.publish(self._frame_status(header, est, trusted, w, h))
+        if trusted:
+            for pub, out in zip((self.pose_pub, self.info_pub, self.ptz_pub, self.h_pub),
+                                outputs):
+                pub.publish(out)
+            self.stats.output(t)
+        else:
+            self.stats.processed(t)
+        if self.image_sub is not None and self.overlay_pub.get_subscription_count() > 0:
+            self._publish_overlay(header, est)
+
+    def _frame_status(self, header, est, trusted: bool, w: int, h: int) -> DiagnosticArray:
+        values = {"ok": trusted, "reason": est.reason, "confidence": est.confidence,
+                  "state": est.state, "precision": est.precision, "recall": est.recall,
+                  "width": w, "height": h}
+        if est.camera is not None:
+            cam = est.camera if tuple(est.camera.image_size) == (w, h) \
+                else est.camera.scaled((w, h))
+            values.update({"pan_rad": cam.pan, "tilt_rad": cam.tilt,
+                           "focal_length_px": cam.focal_length})
+        values.update({f"timing_ms.{k}": v for k, v in est.timing_ms.items()})
+        level = DiagnosticStatus.OK if trusted else DiagnosticStatus.WARN
+        status = make_status(f"sportscal: {self.get_fully_qualified_name()}/frame",
+                             header.frame_id, level, "calibrated" if trusted else est.reason,
+                             values)
+        return diagnostic_array([status], header=header)
+
+    # ------------------------------------------------------------------ diagnostics
+    def _publish_diagnostics(self) -> None:
+        values = self.stats.values()
+        processed = sum(self.outcomes[k] for k in self.outcomes
+                        if k != "overlay_without_frame")
+        calibrated = self.outcomes["calibrated"]
+        values["processed"] = processed
+        values["calibrated"] = calibrated
+        values["calibrated_share"] = calibrated / processed if processed else 0.0
+        for reason, n in sorted(self.outcomes.items()):
+            if reason not in ("calibrated", "overlay_without_frame"):
+                values[f"not_calibrated.{reason}"] = n
+        values["overlay_without_frame"] = self.outcomes["overlay_without_frame"]
+        values["pose_rate_hz"] = values.pop("output_rate_hz")
+        last = self._last
+        values["confidence_last"] = last.confidence if last is not None else 0.0
+        values["confidence_mean"] = float(np.mean(self._confidences)) if self._confidences \
+            else 0.0
+        values["state"] = last.state if last is not None else "waiting"
+        values["last_reason"] = last.reason if last is not None else ""
+        values["database"] = self.db_info
+        values["sport"] = self.sport
+        values["overlay_active"] = self.image_sub is not None
+        idle = self.stats.last_input is None or time.monotonic() - self.stats.last_input > 5.0
+        if idle:
+            level, text = DiagnosticStatus.OK, "waiting for edge images"
+        elif last is not None and last.ok:
+            level, text = DiagnosticStatus.OK, "calibrated"
+        else:
+            level = DiagnosticStatus.WARN
+            text = f"not calibrated: {last.reason}" if last is not None \
+                else f"skipping frames ({self.stats.last_skip})"
+        status = make_status(f"sportscal: {self.get_fully_qualified_name()}",
+                             self.get_fully_qualified_name(), level, text, values)
+        self.diag_pub.publish(diagnostic_array([status], stamp=self.get_clock().now().to_msg()))
+
+    def close(self) -> str:
+        """One-line summary for the shutdown log."""
+        return (f"received {self.stats.counts['received']}, calibrated "
+                f"{self.outcomes['calibrated']}, skipped {sum(self.stats.skips.values())}")
+
+
+def main(args=None) -> int:
+    """Console script ``calibrator`` (``ros2 run sportscal_ros calibrator``)."""
+    return run_node(CalibratorNode, args, multithreaded=True)
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,200 @@
+"""What the sportscal nodes share: QoS profiles, declared parameters, frame statistics for
+``/diagnostics``, and the ``main`` wrapper (Fast DDS profile, clean SIGINT/SIGTERM shutdown,
+non-zero exit when start-up fails)."""
+from __future__ import annotations
+
+import sys
+import time
+from collections import Counter, deque
+from collections.abc import Callable, Sequence
+
+import numpy as np
+
+__all__ = ["INPUT_QOS", "OUTPUT_QOS", "StartupError", "FrameStats", "declare", "run_node",
+           "classify_image_error"]
+
+
+class StartupError(RuntimeError):
+    """A node cannot start (unknown detector, unreadable database ...): exit non-zero."""
+
+
+def _qos():
+    from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+    inp = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
+                     reliability=ReliabilityPolicy.BEST_EFFORT,
+                     durability=DurabilityPolicy.VOLATILE)
+    out = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10,
+                     reliability=ReliabilityPolicy.RELIABLE,
+                     durability=DurabilityPolicy.VOLATILE)
+    return inp, out
+
+
+INPUT_QOS, OUTPUT_QOS = _qos()
+"""Inputs: keep-last 1, best-effort (always the newest frame); outputs: reliable, depth 10."""
+
+
+def declare(node, name: str, default, description: str, *, low=None, high=None, step=None,
+            read_only: bool = False, constraints: str = ""):
+    """Declare a parameter with a description (and a FloatingPointRange / IntegerRange when
+    ``low``/``high`` are given); returns its value."""
+    from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
+    desc = ParameterDescriptor(name=name, description=description, read_only=read_only,
+                               additional_constraints=constraints)
+    if low is not None and high is not None:
+        if isinstance(default, bool):
+            raise TypeError("bool parameters have no range")
+        if isinstance(default, int):
+            desc.integer_range = [IntegerRange(from_value=int(low), to_value=int(high),
+                                               step=int(step or 1))]
+        else:
+            desc.floating_point_range = [FloatingPointRange(from_value=float(low),
+                                                            to_value=float(high),
+                                                            step=float(step or 0.0))]
+    return node.declare_parameter(name, default, desc).value
+
+
+_ERROR_KINDS = (
+    ("unsupported image encoding", "unsupported_encoding"),
+    ("empty image", "empty_image"),
+    ("image data has", "short_data"),
+    ("step", "bad_step"),
+    ("has no data", "empty_compressed"),
+    ("cannot decode", "undecodable"),
+    ("only 8-bit", "not_8bit"),
+)
+
+
+def classify_image_error(text: str) -> str:
+    """Short skip-reason key of an ImageConversionError message."""
+    for needle, kind in _ERROR_KINDS:
+        if needle in text:
+            return kind
+    return "bad_image"
+
+
+class FrameStats:
+    """Counters and sliding windows of a node's frames (for ``/diagnostics``).
+
+    ``counts``: received, published ...; ``skips``: reason -> frames dropped for it;
+    latency and arrival windows cover the last ``window_s`` seconds.
+    """
+
+    def __init__(self, window_s: float = 10.0):
+        self.window_s = float(window_s)
+        self.counts: Counter = Counter()
+        self.skips: Counter = Counter()
+        self._arrivals: deque = deque()
+        self._outputs: deque = deque()
+        self._latency: deque = deque()
+        self.last_input = None
+        self.last_skip = ""
+        self.started = time.monotonic()
+
+    def _trim(self, q: deque, now: float) -> None:
+        while q and now - q[0][0] > self.window_s:
+            q.popleft()
+
+    def arrived(self) -> float:
+        now = time.monotonic()
+        self.counts["received"] += 1
+        self._arrivals.append((now, 0.0))
+        self._trim(self._arrivals, now)
+        self.last_input = now
+        return now
+
+    def skipped(self, reason: str) -> None:
+        self.skips[reason] += 1
+        self.last_skip = reason
+
+    def output(self, t_arrival: float, key: str = "published") -> float:
+        now = time.monotonic()
+        self.counts[key] += 1
+        ms = 1e3 * (now - t_arrival)
+        self._outputs.append((now, ms))
+        self._trim(self._outputs, now)
+        self._latency.append((now, ms))
+        self._trim(self._latency, now)
+        return ms
+
+    def processed(self, t_arrival: float) -> float:
+        """A frame fully handled (whatever the outcome): its latency joins the window."""
+        now = time.monotonic()
+        ms = 1e3 * (now - t_arrival)
+        self._latency.append((now, ms))
+        self._trim(self._latency, now)
+        return ms
+
+    def rates(self) -> tuple[float, float]:
+        now = time.monotonic()
+        self._trim(self._arrivals, now)
+        self._trim(self._outputs, now)
+        span = min(self.window_s, max(1e-3, now - self.started))
+        return len(self._arrivals) / span, len(self._outputs) / span
+
+    def latency(self) -> tuple[float, float, float]:
+        """p50, p95, max processing latency (ms) over the window (0 when empty)."""
+        now = time.monotonic()
+        self._trim(self._latency, now)
+        if not self._latency:
+            return 0.0, 0.0, 0.0
+        a = np.array([v for _, v in self._latency])
+        return float(np.percentile(a, 50)), float(np.percentile(a, 95)), float(a.max())
+
+    def values(self) -> dict:
+        rin, rout = self.rates()
+        p50, p95, mx = self.latency()
+        out = {k: int(v) for k, v in sorted(self.counts.items())}
+        out["skipped"] = int(sum(self.skips.values()))
+        out.update({f"skipped.{k}": int(v) for k, v in sorted(self.skips.items())})
+        out.update({"input_rate_hz": rin, "output_rate_hz": rout, "latency_ms_p50": p50,
+                    "latency_ms_p95": p95, "latency_ms_max": mx, "last_skip_reason":
+                    self.last_skip, "uptime_s": time.monotonic() - self.started})
+        return out
+
+
+def run_node(make_node: Callable, args: Sequence[str] | None = None,
+             multithreaded: bool = False) -> int:
+    """Create a node and spin it until SIGINT/SIGTERM; returns the exit status.
+
+    Calls ``ensure_fastdds_profile()`` before ``rclpy.init``. A :class:`StartupError` raised by
+    ``make_node`` is logged and exits 1 (the node never runs half-configured).
+    """
+    from sportscal_ros.dds_profile import ensure_fastdds_profile
+    ensure_fastdds_profile()
+    import rclpy
+    from rclpy.executors import (ExternalShutdownException, MultiThreadedExecutor,
+                                 SingleThreadedExecutor)
+
+    argv = list(sys.argv if args is None else args)
+    rclpy.init(args=argv)
+    node = None
+    status = 0
+    try:
+        try:
+            node = make_node()
+        except StartupError as exc:
+            import rclpy.logging
+            rclpy.logging.get_logger("sportscal").fatal(f"cannot start: {exc}")
+            print(f"sportscal: error: cannot start: {exc}", file=sys.stderr, flush=True)
+            return 1
+        executor = MultiThreadedExecutor(num_threads=2) if multithreaded \
+            else SingleThreadedExecutor()
+        executor.add_node(node)
+        executor.spin()
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        if node is not None:
+            try:
+                summary = node.close()
+                if summary:
+                    if rclpy.ok():
+                        node.get_logger().info(f"shutting down: {summary}")
+                    else:  # SIGINT/SIGTERM already shut the context down: no rosout
+                        print(f"[{node.get_fully_qualified_name()}] shutting down: {summary}",
+                              file=sys.stderr, flush=True)
+            except Exception:  # noqa: BLE001 - never hide the exit status behind a cleanup error
+                pass
+            node.destroy_node()
+        rclpy.try_shutdown()
+    return status

@@ -1,0 +1,268 @@
+"""The ROS nodes as real processes: bundled bag replay through detector + calibrator, outputs
+checked against the bag's ground truth; parameters; start-up failures; bringup; conversions."""
+from __future__ import annotations
+
+import math
+import signal
+import time
+
+import numpy as np
+import pytest
+
+from ros_helpers import (PARAMS, REPO, Proc, RosProbe, build_hog_db, console, start_node,
+                         values_of)
+
+SOCCER_BAG = REPO / "bags" / "soccer_synthetic"
+
+
+@pytest.fixture(scope="session")
+def hog_db(tmp_path_factory):
+    return build_hog_db(tmp_path_factory)
+
+
+# --------------------------------------------------------------------------- conversions
+
+
+def test_pose_and_camera_info_conventions():
+    from std_msgs.msg import Header
+
+    from sportscal_core.camera import PTZCamera
+    from sportscal_ros.conversions import (camera_from_msgs, camera_info_msg, homography_from_msg,
+                                           homography_from_pose, homography_msg,
+                                           joint_state_msg, matrix_from_quaternion, pose_msg)
+    cam = PTZCamera(2500.0, math.radians(20.0), math.radians(-11.0), [52.0, -45.0, 17.0],
+                    (1280, 720), math.radians(0.3))
+    header = Header(frame_id="camera")
+    header.stamp.sec, header.stamp.nanosec = 12, 345
+    pose = pose_msg(cam, header)
+    info = camera_info_msg(cam.focal_length, 1280, 720, header)
+    assert pose.header.frame_id == "field" and info.header.frame_id == "camera"
+    assert (pose.header.stamp.sec, pose.header.stamp.nanosec) == (12, 345)
+    o = pose.pose.orientation
+    r_opt_in_field = matrix_from_quaternion(o.x, o.y, o.z, o.w)
+    np.testing.assert_allclose(r_opt_in_field, cam.R.T, atol=1e-12)
+    # optical z (forward) at pan 20 deg right, looking down: +X and +Y components, Z < 0
+    z = r_opt_in_field[:, 2]
+    assert z[0] > 0 and z[1] > 0 and z[2] < 0
+    np.testing.assert_allclose([pose.pose.position.x, pose.pose.position.y,
+                                pose.pose.position.z], cam.center)
+    np.testing.assert_allclose(np.reshape(info.k, (3, 3)), cam.K)
+    np.testing.assert_allclose(np.reshape(info.p, (3, 4))[:, :3], cam.K)
+    assert (info.width, info.height, info.distortion_model) == (1280, 720, "plumb_bob")
+    back = camera_from_msgs(pose, info)
+    assert back.pan == pytest.approx(cam.pan) and back.tilt == pytest.approx(cam.tilt)
+    assert back.roll == pytest.approx(cam.roll) and back.focal_length == cam.focal_length
+    h = homography_from_pose(pose, info)
+    h_cam = cam.homography
+    np.testing.assert_allclose(h / h[2, 2], h_cam / h_cam[2, 2], rtol=1e-9, atol=1e-9)
+    hm = homography_msg(h_cam)
+    assert [d.label for d in hm.layout.dim] == ["rows", "cols"]
+    assert [(d.size, d.stride) for d in hm.layout.dim] == [(3, 9), (3, 3)]
+    np.testing.assert_allclose(homography_from_msg(hm), h_cam / h_cam[2, 2])
+    js = joint_state_msg(cam.pan, cam.tilt, header)
+    assert list(js.name) == ["pan", "tilt"] and js.position[0] == pytest.approx(cam.pan)
+
+
+# --------------------------------------------------------------------------- bag replay
+
+
+def _ground_truth(bag):
+    from geometry_msgs.msg import PoseStamped
+    from rclpy.serialization import deserialize_message
+    from sensor_msgs.msg import CameraInfo
+
+    from sportscal_ros.bag.store import BagReader
+    from sportscal_ros.conversions import homography_from_pose, stamp_ns
+    poses, infos, image_stamps = {}, {}, set()
+    with BagReader(bag) as r:
+        for m in r.messages():
+            t = m.timestamp_ns
+            if m.topic == "/camera/image/compressed":
+                image_stamps.add(t)
+            elif m.topic == "/ground_truth/camera_pose":
+                poses[t] = deserialize_message(m.data, PoseStamped)
+                assert stamp_ns(poses[t].header) == t
+            elif m.topic == "/ground_truth/camera_info":
+                infos[t] = deserialize_message(m.data, CameraInfo)
+    truth = {t: homography_from_pose(poses[t], infos[t]) for t in image_stamps}
+    return image_stamps, truth
+
+
+@pytest.mark.skipif(not SOCCER_BAG.is_dir(), reason="bundled bag bags/soccer_synthetic missing")
+def test_bag_replay_through_detector_and_calibrator(ros_env, tmp_path, hog_db):
+    from diagnostic_msgs.msg import DiagnosticArray
+    from geometry_msgs.msg import PoseStamped
+    from sensor_msgs.msg import CameraInfo, Image, JointState
+    from std_msgs.msg import Float64MultiArray
+
+    from sportscal_core.fields import load_template
+    from sportscal_core.metrics import iou_part
+    from sportscal_ros.conversions import (homography_from_msg, homography_from_pose,
+                                           stamp_ns, status_values)
+
+    image_stamps, truth = _ground_truth(SOCCER_BAG)
+    ns = ["-r", "__ns:=/camera", "-p", "compressed:=true"]
+    det = start_node("detector", ros_env, tmp_path, *ns)
+    cal = start_node("calibrator", ros_env, tmp_path, *ns, "-p", f"database:={hog_db}")
+    probe = RosProbe(ros_env)
+    try:
+        # images raw (deserialized afterwards): the probe must keep up with the nodes
+        got = {name: probe.collect(t, "/camera/" + name, raw=t is Image) for name, t in (
+            ("edges", Image), ("camera_pose", PoseStamped), ("camera_info", CameraInfo),
+            ("ptz", JointState), ("homography", Float64MultiArray),
+            ("calibration_status", DiagnosticArray), ("overlay", Image))}
+        diags = probe.collect(DiagnosticArray, "/diagnostics")
+        assert probe.wait_for(lambda: probe.node.count_subscribers("/camera/edges") >= 2
+                              and probe.node.count_subscribers("/camera/image/compressed") >= 1,
+                              60, (det, cal)), det.output() + cal.output()
+        play = Proc(console("sportscal-bag") + ["play", str(SOCCER_BAG), "--topics",
+                                                "/camera/image/compressed",
+                                                "--wait-subscribers", "10"],
+                    ros_env, tmp_path / "play.log")
+        assert play.wait(60) == 0, play.output()
+        n_status = -1
+        while n_status != len(got["calibration_status"]):  # drain
+            n_status = len(got["calibration_status"])
+            time.sleep(1.5)
+        assert det.alive() and cal.alive(), det.output() + cal.output()
+    finally:
+        rc_det = det.stop(signal.SIGTERM)
+        rc_cal = cal.stop(signal.SIGINT)
+        probe.close()
+    assert rc_det == 0, det.output()
+    assert rc_cal == 0, cal.output()
+    assert "ready in" in cal.output() and "ready in" in det.output()
+
+    from rclpy.serialization import deserialize_message
+    msgs = {k: [deserialize_message(m, Image) if isinstance(m, bytes) else m for _, m in v]
+            for k, v in got.items()}
+    # every output carries the stamp of an input frame (homography has no header)
+    for name in ("edges", "camera_pose", "camera_info", "ptz", "calibration_status", "overlay"):
+        stamps = {stamp_ns(m.header) for m in msgs[name]}
+        assert stamps <= image_stamps, f"{name}: stamps not from the bag"
+    assert msgs["edges"] and all(m.encoding == "mono8" and m.header.frame_id == "camera"
+                                 and (m.width, m.height) == (1280, 720) for m in msgs["edges"])
+    assert all(m.header.frame_id == "field" for m in msgs["camera_pose"])
+    assert all(m.header.frame_id == "camera" for m in msgs["camera_info"] + msgs["ptz"])
+    assert msgs["overlay"], "overlay subscribed but nothing published"
+    assert all(m.encoding == "bgr8" for m in msgs["overlay"])
+
+    # untrusted frames publish nothing; trusted ones publish all four outputs
+    status = {stamp_ns(m.header): status_values(m.status[0]) for m in msgs["calibration_status"]}
+    trusted = {s for s, v in status.items() if v["ok"] == "true"}
+    untrusted = set(status) - trusted
+    pose_stamps = [stamp_ns(m.header) for m in msgs["camera_pose"]]
+    assert not set(pose_stamps) & untrusted, "pose published for an untrusted frame"
+    # (reliable keep-last 10 may drop a message when a subscriber lags; nearly all arrive)
+    assert len(set(pose_stamps) & trusted) >= 0.9 * len(trusted)
+    assert [stamp_ns(m.header) for m in msgs["camera_info"]] == pose_stamps
+    assert [stamp_ns(m.header) for m in msgs["ptz"]] == pose_stamps
+    assert len(msgs["homography"]) == len(pose_stamps)
+    for s in untrusted:
+        assert status[s]["reason"], "an untrusted frame must say why"
+
+    # accuracy against ground truth
+    template = load_template("soccer")
+    rect = (0.0, 0.0, template.length, template.width)
+    infos = {stamp_ns(m.header): m for m in msgs["camera_info"]}
+    ious, ious_h = [], []
+    for pose, hmsg in zip(msgs["camera_pose"], msgs["homography"]):
+        s = stamp_ns(pose.header)
+        ious.append(iou_part(homography_from_pose(pose, infos[s]), truth[s], (1280, 720), rect))
+        ious_h.append(iou_part(homography_from_msg(hmsg), truth[s], (1280, 720), rect))
+    share = len(pose_stamps) / len(image_stamps)
+    print(f"\nreplay: {len(image_stamps)} frames, {len(msgs['edges'])} edge images, "
+          f"{len(status)} processed, {len(pose_stamps)} calibrated ({100 * share:.0f} % of "
+          f"frames), mean IoU_part {np.mean(ious):.4f} (camera) {np.mean(ious_h):.4f} "
+          f"(homography), min {np.min(ious):.4f}")
+    assert len(pose_stamps) >= 20
+    assert np.mean(ious) >= 0.9
+    assert np.mean(ious_h) >= 0.9
+
+    names = {}
+    for _, d in diags:
+        names.update(values_of(d))
+    det_diag = names["sportscal: /camera/detector"]
+    cal_diag = names["sportscal: /camera/calibrator"]
+    for key in ("received", "published", "skipped", "input_rate_hz", "latency_ms_p50"):
+        assert key in det_diag
+    for key in ("received", "calibrated", "calibrated_share", "pose_rate_hz", "latency_ms_p95",
+                "confidence_last", "state"):
+        assert key in cal_diag
+
+
+# --------------------------------------------------------------------------- parameters
+
+
+def test_parameters_declared_with_descriptions_and_ranges(hog_db):
+    import rclpy
+    from rclpy.context import Context
+    from rclpy.parameter import Parameter
+
+    from sportscal_ros.calibrator_node import CalibratorNode
+    from sportscal_ros.detector_node import DetectorNode
+    ctx = Context()
+    rclpy.init(context=ctx, args=["x", "--ros-args", "--params-file", str(PARAMS),
+                                  "-p", f"database:={hog_db}", "-p", "top_k:=8"])
+    try:
+        cal, det = CalibratorNode(context=ctx), DetectorNode(context=ctx)
+        assert cal.get_parameter("sport").value == "soccer"
+        assert cal.get_parameter("top_k").value == 8
+        assert cal.calibrator.config.top_k == 8
+        assert det.get_parameter("detector").value == "classical"
+        names = ["sport", "prior", "database", "feature", "confidence_threshold", "top_k",
+                 "compressed", "diagnostics_period_s", "tracking"]
+        for d in cal.describe_parameters(names):
+            assert d.description, d.name
+        (conf, top_k, period) = cal.describe_parameters(["confidence_threshold", "top_k",
+                                                         "diagnostics_period_s"])
+        assert (conf.floating_point_range[0].from_value,
+                conf.floating_point_range[0].to_value) == (0.0, 1.0)
+        assert (top_k.integer_range[0].from_value, top_k.integer_range[0].to_value) == (1, 256)
+        assert period.floating_point_range[0].from_value > 0
+        for d in det.describe_parameters(["detector", "compressed", "diagnostics_period_s"]):
+            assert d.description, d.name
+        # out of range: refused; in range: applied to the running calibrator
+        assert not cal.set_parameters([Parameter("confidence_threshold", value=2.0)])[0].successful
+        assert cal.set_parameters([Parameter("confidence_threshold", value=0.7)])[0].successful
+        assert cal.calibrator.config.confidence_threshold == 0.7
+        assert not cal.set_parameters([Parameter("sport", value="tennis")])[0].successful
+        cal.destroy_node()
+        det.destroy_node()
+    finally:
+        rclpy.try_shutdown(context=ctx)
+
+
+# --------------------------------------------------------------------------- start-up failures
+
+
+def test_calibrator_without_database_exits_nonzero(ros_env, tmp_path):
+    missing = tmp_path / "no_such_db.npz"
+    bad = tmp_path / "garbage.npz"
+    bad.write_bytes(b"not a database at all")
+    for db, words in ((missing, "no such database"), (bad, "garbage.npz")):
+        p = start_node("calibrator", ros_env, tmp_path, "-p", f"database:={db}")
+        rc = p.wait(60)
+        out = p.output()
+        assert rc == 1, out
+        assert "cannot start" in out and words in out, out
+
+
+def test_bringup_runs_both_and_stops_cleanly(ros_env, tmp_path, hog_db):
+    good = Proc(console("sportscal-bringup") + ["--namespace", "cam", "--ros-args", "-p",
+                                                f"database:={hog_db}"],
+                ros_env, tmp_path / "bringup.log")
+    probe = RosProbe(ros_env)
+    try:
+        assert probe.wait_for(lambda: probe.node.count_subscribers("/cam/edges") >= 1
+                              and probe.node.count_subscribers("/cam/image") >= 1, 60, (good,)),\
+            good.output()
+    finally:
+        probe.close()
+        rc = good.stop(signal.SIGTERM, timeout=20)
+    assert rc == 0, good.output()
+    bad = Proc(console("sportscal-bringup") + ["--ros-args", "-p",
+                                               f"database:={tmp_path / 'missing.npz'}"],
+               ros_env, tmp_path / "bringup_bad.log")
+    rc = bad.wait(60)
+    assert rc != 0 and "calibrator exited with status 1" in bad.output(), bad.output()
