@@ -3,7 +3,8 @@
 ``load_detector(name)`` builds a detector by name; every detector follows ``MarkingDetector``
 (``name``, ``detect(image_bgr) -> Detection``) and validates its input with ``validate_image``.
 
-Detectors: ``"classical"`` (colour segmentation + ridge filter, no weights; see ``classical``).
+Detectors: ``"classical"`` (colour segmentation + ridge filter, no weights; see ``classical``),
+``"network"`` (two-stage U-Net, surface then markings, bundled weights; see ``network``).
 Others register themselves with ``register_detector(name, factory)``.
 """
 from __future__ import annotations
@@ -27,7 +28,16 @@ __all__ = [
     "validate_image",
 ]
 
-_FACTORIES: dict[str, Callable[..., MarkingDetector]] = {"classical": ClassicalDetector}
+
+
+def _network_detector(**kwargs: object) -> MarkingDetector:
+    from .network import NetworkDetector  # torch is imported only when asked for
+
+    return NetworkDetector(**kwargs)  # type: ignore[arg-type]
+
+
+_FACTORIES: dict[str, Callable[..., MarkingDetector]] = {"classical": ClassicalDetector,
+                                                         "network": _network_detector}
 
 
 def register_detector(name: str, factory: Callable[..., MarkingDetector]) -> None:
