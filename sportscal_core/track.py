@@ -33,7 +33,7 @@ class TrackerConfig:
     """Tracking settings."""
 
     refine: RefineConfig = field(default_factory=lambda: RefineConfig(
-        schedule=((1, 5, 1, True),), polish_iterations=2))
+        schedule=((1, 3, 1, True),), polish_iterations=1))
     """Refinement from the previous frame: the finest level only."""
     center_frames: int = 25
     """High-confidence frames before the camera centre is fixed (0: never fix it)."""
