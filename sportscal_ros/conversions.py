@@ -132,8 +132,12 @@ def pose_msg(camera: PTZCamera, header: Header) -> PoseStamped:
 
 
 def camera_info_msg(focal_length: float, width: int, height: int, header: Header) -> CameraInfo:
-    """Pinhole CameraInfo of the frame as received (principal point at the image centre)."""
-    f, cx, cy = float(focal_length), width / 2.0, height / 2.0
+    """Pinhole CameraInfo of the frame as received, principal point at the image centre.
+
+    CameraInfo (like OpenCV) counts pixel centres at integers, so the centre of a w x h image
+    is ((w - 1) / 2, (h - 1) / 2); sportscal's continuous coordinates put it at (w/2, h/2).
+    """
+    f, cx, cy = float(focal_length), (width - 1) / 2.0, (height - 1) / 2.0
     msg = CameraInfo()
     msg.header = copy_header(header)
     msg.width, msg.height = int(width), int(height)
@@ -201,7 +205,8 @@ def homography_from_pose(pose: PoseStamped, info: CameraInfo) -> np.ndarray:
     o = pose.pose.orientation
     r = matrix_from_quaternion(o.x, o.y, o.z, o.w).T
     p = pose.pose.position
-    k = np.asarray(info.k, dtype=np.float64).reshape(3, 3)
+    k = np.asarray(info.k, dtype=np.float64).reshape(3, 3).copy()
+    k[:2, 2] += 0.5 * k[2, 2]  # CameraInfo pixel centres at integers -> continuous coordinates
     a = np.array([[1.0, 0.0, -p.x], [0.0, 1.0, -p.y], [0.0, 0.0, -p.z]])
     return k @ r @ a
 

@@ -46,8 +46,11 @@ def test_pose_and_camera_info_conventions():
     assert z[0] > 0 and z[1] > 0 and z[2] < 0
     np.testing.assert_allclose([pose.pose.position.x, pose.pose.position.y,
                                 pose.pose.position.z], cam.center)
-    np.testing.assert_allclose(np.reshape(info.k, (3, 3)), cam.K)
-    np.testing.assert_allclose(np.reshape(info.p, (3, 4))[:, :3], cam.K)
+    # CameraInfo counts pixel centres at integers: the principal point is (w-1)/2, (h-1)/2
+    ros_k = cam.K - np.array([[0, 0, 0.5], [0, 0, 0.5], [0, 0, 0]])
+    np.testing.assert_allclose(np.reshape(info.k, (3, 3)), ros_k)
+    np.testing.assert_allclose(np.reshape(info.p, (3, 4))[:, :3], ros_k)
+    np.testing.assert_allclose(homography_from_pose(pose, info), cam.homography, rtol=1e-9)
     assert (info.width, info.height, info.distortion_model) == (1280, 720, "plumb_bob")
     back = camera_from_msgs(pose, info)
     assert back.pan == pytest.approx(cam.pan) and back.tilt == pytest.approx(cam.tilt)
