@@ -32,6 +32,7 @@ from torch import nn
 from torch.nn import functional as F
 
 from .base import Detection, validate_image
+from ..torch_files import load_torch_dict
 
 __all__ = ["DEFAULT_WEIGHTS", "FORMAT", "NetworkConfig", "NetworkDetector", "TwoStageNet",
            "UNet", "frame_tensor", "load_network"]
@@ -144,12 +145,7 @@ def load_network(path: str | Path) -> tuple[TwoStageNet, dict]:
     if not path.is_file():
         raise ValueError(f"no detector weights at {path} (train them with "
                          "`sportscal train-detector`)")
-    try:
-        blob = torch.load(path, map_location="cpu", weights_only=True)
-    except Exception as exc:  # noqa: BLE001
-        raise ValueError(f"cannot load detector weights {path}: {exc}") from exc
-    if not isinstance(blob, dict) or blob.get("format") != FORMAT:
-        raise ValueError(f"{path}: not sportscal detector weights")
+    blob = load_torch_dict(path, FORMAT, "detector weights")
     net = TwoStageNet(blob["config"])
     try:
         net.load_state_dict(blob["state_dict"])

@@ -36,6 +36,7 @@ from torch import nn
 from torch.nn import functional as F
 
 from .network import FORMAT, NetworkConfig, TwoStageNet, frame_tensor
+from ..torch_files import load_torch_dict
 
 __all__ = ["CKPT_FORMAT", "FramePool", "PatchDiscriminator", "TrainConfig", "TrainResult",
            "checkpoint_path", "train_detector"]
@@ -178,13 +179,7 @@ def _losses(net: TwoStageNet, b: tuple[torch.Tensor, ...], cfg: TrainConfig,
 
 
 def _load_checkpoint(path: Path) -> dict:
-    try:
-        ck = torch.load(path, map_location="cpu", weights_only=True)
-    except Exception as exc:  # noqa: BLE001
-        raise ValueError(f"cannot load checkpoint {path}: {exc}") from exc
-    if not isinstance(ck, dict) or ck.get("format") != CKPT_FORMAT:
-        raise ValueError(f"{path}: not a sportscal detector training checkpoint")
-    return ck
+    return load_torch_dict(path, CKPT_FORMAT, "detector training checkpoint")
 
 
 def _save_weights(out: Path, net: TwoStageNet, cfg: TrainConfig, step: int,

@@ -22,6 +22,7 @@ import torch
 from torch import nn
 
 from .base import prepare_edges
+from ..torch_files import load_torch_dict
 
 __all__ = ["SiameseBranch", "SiameseFeature", "FORMAT", "KERNELS", "INPUT_SIZE",
            "DEFAULT_CHANNELS", "MODEL_DIR", "bundled_weights", "load_siamese", "save_siamese",
@@ -170,12 +171,7 @@ def load_siamese(path: str | Path, batch: int = 64) -> SiameseFeature:
     path = Path(path)
     if not path.is_file():
         raise FileNotFoundError(f"siamese weights not found: {path}")
-    try:
-        blob = torch.load(path, map_location="cpu", weights_only=True)
-    except Exception as exc:  # noqa: BLE001 - unpickling errors have many types
-        raise ValueError(f"cannot load siamese weights {path}: {exc}") from exc
-    if not isinstance(blob, dict) or blob.get("format") != FORMAT:
-        raise ValueError(f"{path}: not a sportscal siamese weight file (format {FORMAT!r})")
+    blob = load_torch_dict(path, FORMAT, "siamese weights")
     net = _net_from_architecture(blob.get("architecture"), str(path))
     try:
         net.load_state_dict(blob["state_dict"])

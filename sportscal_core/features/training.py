@@ -41,6 +41,7 @@ import torch
 from ..camera import CameraBatch
 from ..engine import render_edges
 from .siamese import DEFAULT_CHANNELS, INPUT_SIZE, SiameseBranch, images_to_tensor, save_siamese
+from ..torch_files import load_torch_dict
 
 __all__ = ["SIMILAR_PAN_DEG", "SIMILAR_TILT_DEG", "SIMILAR_FOCAL_PX", "similar",
            "PairBatch", "PairSampler", "augment_edges", "contrastive_loss", "TrainConfig",
@@ -299,13 +300,7 @@ def _validate(net: SiameseBranch, val: PairBatch, margin: float) -> tuple[float,
 
 
 def _load_checkpoint(path: Path) -> dict:
-    try:
-        ck = torch.load(path, map_location="cpu", weights_only=True)
-    except Exception as exc:  # noqa: BLE001
-        raise ValueError(f"cannot load checkpoint {path}: {exc}") from exc
-    if not isinstance(ck, dict) or ck.get("format") != "sportscal-siamese-ckpt-v1":
-        raise ValueError(f"{path}: not a sportscal training checkpoint")
-    return ck
+    return load_torch_dict(path, "sportscal-siamese-ckpt-v1", "training checkpoint")
 
 
 def train_siamese(out: str | Path, cfg: TrainConfig, prior: Any, template: Any,
