@@ -76,7 +76,7 @@ def test_bad_weights_are_value_errors(tmp_path):
     with pytest.raises(ValueError, match="cannot load"):
         load_network(junk)
     torch.save({"format": "other"}, tmp_path / "other.pt")
-    with pytest.raises(ValueError, match="not sportscal detector weights"):
+    with pytest.raises(ValueError, match="not a sportscal detector weights"):
         load_network(tmp_path / "other.pt")
     with pytest.raises(ValueError, match="threshold"):
         NetworkDetector(model=TwoStageNet(SMALL), threshold=1.5)
