@@ -37,3 +37,6 @@
     # Refine each frame from the previous one (frame-to-frame tracking), retrieving only when
     # that fails; false: every frame by retrieval (slower).
     tracking: true
+    # JSON file of this camera's fixed centre, written once estimated and read at start-up
+    # ("" = not stored), e.g. ~/.cache/sportscal/camera1_center.json.
+    center_file: ""

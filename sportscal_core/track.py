@@ -10,12 +10,15 @@ fast whip pan, a lost stretch), the same frame is relocalised by retrieval. Stat
 
 The camera centre of a broadcast camera does not move during a match: once enough frames
 were tracked with high confidence, their median centre is fixed and only f, pan, tilt and
-roll are solved per frame (steadier, and the centre can be stored per camera).
+roll are solved per frame (steadier); with a ``center_file`` it is stored per camera and a
+restart starts from it.
 """
 from __future__ import annotations
 
+import json
 import time
 from dataclasses import dataclass, field, replace
+from pathlib import Path
 
 import numpy as np
 
@@ -48,8 +51,12 @@ class Tracker:
     """Calibrates the frames of one camera stream in order (holds the tracking state)."""
 
     def __init__(self, calibrator: Calibrator, config: TrackerConfig = TrackerConfig(),
-                 center: np.ndarray | None = None):
+                 center: np.ndarray | None = None, center_file: str | Path | None = None):
         self.calibrator, self.config = calibrator, config
+        self.center_file = None if center_file is None else Path(center_file)
+        """JSON file the fixed centre is stored in once estimated, and read back at start."""
+        if center is None and self.center_file is not None and self.center_file.is_file():
+            center = load_center(self.center_file)
         self.center = None if center is None else np.asarray(center, dtype=np.float64)
         """Fixed camera centre (m, field frame), once estimated or given."""
         self._previous: PTZCamera | None = None
@@ -106,4 +113,25 @@ class Tracker:
             self._centers.append(est.camera.center)
             if len(self._centers) >= self.config.center_frames:
                 self.center = np.median(np.array(self._centers), axis=0)
+                if self.center_file is not None:
+                    save_center(self.center_file, self.center, len(self._centers))
         return est
+
+
+def save_center(path: Path, center: np.ndarray, frames: int) -> None:
+    """Store a fixed camera centre (m, field frame) as JSON, atomically."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_suffix(path.suffix + ".tmp")
+    tmp.write_text(json.dumps({"center_m": [float(c) for c in center], "frames": frames}) + "\n")
+    tmp.replace(path)
+
+
+def load_center(path: Path) -> np.ndarray:
+    """A camera centre stored by :func:`save_center`; ValueError naming the file if bad."""
+    try:
+        c = np.asarray(json.loads(path.read_text())["center_m"], dtype=np.float64)
+    except (OSError, ValueError, KeyError, TypeError) as exc:
+        raise ValueError(f"cannot read camera centre file {path}: {exc}") from exc
+    if c.shape != (3,) or not np.all(np.isfinite(c)):
+        raise ValueError(f"camera centre file {path}: center_m must be 3 finite numbers")
+    return c

@@ -81,6 +81,10 @@ class CalibratorNode(Node):
                                 "refine each frame from the previous one (sportscal_core.track)"
                                 " and retrieve only when that fails; false: every frame by "
                                 "retrieval", read_only=True)
+        self.center_file = declare(self, "center_file", "",
+                                   "JSON file of this camera's fixed centre: written once "
+                                   "estimated from the tracked frames, read at start-up so a "
+                                   "restart starts from it ('' = not stored)", read_only=True)
         self.compressed = declare(self, "compressed", False,
                                   "for the overlay: subscribe image/compressed instead of image",
                                   read_only=True)
@@ -100,7 +104,11 @@ class CalibratorNode(Node):
         except (OSError, ValueError, KeyError, RuntimeError) as exc:
             raise StartupError(f"cannot load {what}: {exc}") from exc
         self.template = self.calibrator.template
-        self.tracker = Tracker(self.calibrator) if self.tracking else None
+        try:
+            self.tracker = Tracker(self.calibrator, center_file=self.center_file or None) \
+                if self.tracking else None
+        except ValueError as exc:
+            raise StartupError(str(exc)) from exc
         self._last_stamp = None
         db = self.calibrator.database
 

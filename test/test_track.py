@@ -93,3 +93,17 @@ def test_calibrate_sequence_command(calibrator, tmp_path):
     assert out.returncode == 0, out.stderr
     states = [json.loads(line)["state"] for line in out.stdout.splitlines()]
     assert states[0] == RELOCALISING and states[1:].count(TRACKING) >= 4
+
+
+def test_fixed_centre_is_stored_and_restored(calibrator, tmp_path):
+    path = tmp_path / "cam1_center.json"
+    tracker = Tracker(calibrator, TrackerConfig(center_frames=5), center_file=path)
+    for i in range(10):
+        tracker.update(edges_of(operator_camera(i)))
+    assert path.is_file() and tracker.center is not None
+    restarted = Tracker(calibrator, center_file=path)
+    np.testing.assert_allclose(restarted.center, tracker.center)
+    assert np.linalg.norm(restarted.center - CENTER) < 1.5
+    path.write_text("{broken")
+    with pytest.raises(ValueError, match="cam1_center.json"):
+        Tracker(calibrator, center_file=path)
