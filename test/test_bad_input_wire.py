@@ -32,7 +32,7 @@ def _image(k, width, height, encoding, step, data):
     return m
 
 
-def _send(probe, pub, msgs, gap=0.35):
+def _send(probe, pub, msgs, gap=0.6):
     """Publish one at a time, slower than the nodes' worst case, so none is overwritten in the
     depth-1 input queue."""
     for m in msgs:
@@ -86,13 +86,15 @@ def test_bad_raw_images_and_noise_frames(ros_env, tmp_path, hog_db):
                                         "rgb8"), 10 + i) for i in range(3)]   # pure crowd noise
         good = [_header(array_to_image(frame, "bgr8"), 20)]
         _send(probe, pub, bad + crowd + good)
+        # inputs keep only the newest frame: wait until the good frame is through before the
+        # next ones, or they may replace it in the calibrator's depth-1 queue
+        assert probe.wait_for(lambda: any(stamp_ns(m.header) == 1020 * 10**9
+                                          for _, m in status), 30, (det, cal))
         # the calibrator refuses bad edge images too
         _send(probe, edge_pub, [
             _header(array_to_image(frame, "bgr8"), 30),                           # not mono8
             _header(array_to_image(np.zeros((300, 300), np.uint8), "mono8"), 31),  # aspect
         ])
-        assert probe.wait_for(lambda: any(stamp_ns(m.header) == 1020 * 10**9
-                                          for _, m in status), 30, (det, cal))
         time.sleep(1.2)  # one more diagnostics period
         assert det.alive() and cal.alive(), det.output() + cal.output()
         ddet = _last_diag(diags, "sportscal: /cam/detector")
