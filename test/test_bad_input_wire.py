@@ -85,11 +85,13 @@ def test_bad_raw_images_and_noise_frames(ros_env, tmp_path, hog_db):
         crowd = [_header(array_to_image(rng.integers(0, 256, (h, w, 3), dtype=np.uint8),
                                         "rgb8"), 10 + i) for i in range(3)]   # pure crowd noise
         good = [_header(array_to_image(frame, "bgr8"), 20)]
-        _send(probe, pub, bad + crowd + good)
-        # inputs keep only the newest frame: wait until the good frame is through before the
-        # next ones, or they may replace it in the calibrator's depth-1 queue
-        assert probe.wait_for(lambda: any(stamp_ns(m.header) == 1020 * 10**9
-                                          for _, m in status), 30, (det, cal))
+        _send(probe, pub, bad)
+        # inputs keep only the newest frame: send each readable frame once the previous one
+        # is through, or it may replace that one in a node's depth-1 queue
+        for msg, k in zip(crowd + good, (10, 11, 12, 20)):
+            _send(probe, pub, [msg], gap=0.0)
+            assert probe.wait_for(lambda: any(stamp_ns(m.header) == (1000 + k) * 10**9
+                                              for _, m in status), 30, (det, cal)), k
         # the calibrator refuses bad edge images too
         _send(probe, edge_pub, [
             _header(array_to_image(frame, "bgr8"), 30),                           # not mono8
