@@ -115,10 +115,10 @@ setup(
     },
     data_files=DATA_FILES,
     # Runtime dependencies come from package.xml (rosdep/apt, for colcon users) or from
-    # requirements.txt (pip). Only the two that both worlds provide under the same
-    # distribution name are declared; opencv and torch are not, so that pip never replaces
-    # a system python3-opencv or pulls a CUDA torch build.
-    install_requires=['numpy', 'PyYAML'],
+    # requirements.txt (pip). Only those that both worlds provide under the same
+    # distribution name are declared (numpy, PyYAML, numba); opencv and torch are not, so
+    # that pip never replaces a system python3-opencv or pulls a CUDA torch build.
+    install_requires=['numpy', 'PyYAML', 'numba'],
     zip_safe=False,
     entry_points={'console_scripts': CONSOLE_SCRIPTS},
     cmdclass=cmdclass,

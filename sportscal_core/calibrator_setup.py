@@ -45,8 +45,11 @@ class CalibratorSetup:
         return db
 
     def loaded(self) -> Calibrator:
-        """A ready calibrator (models loaded once)."""
+        """A ready calibrator (models loaded once, kernels compiled: see
+        :meth:`Calibrator.warm_up`)."""
         db = self.load_database()
         detector = load_detector(self.detector) if self.detector is not None else None
-        return Calibrator(db, db.load_feature(), load_template(self.sport), self.config,
-                          detector)
+        cal = Calibrator(db, db.load_feature(), load_template(self.sport), self.config,
+                         detector)
+        cal.warm_up()
+        return cal

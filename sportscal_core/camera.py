@@ -31,35 +31,52 @@ ImageSize = tuple[int, int]
 """(width, height) in pixels."""
 
 
+def _passive_rotation(a: np.ndarray | float, i: int, j: int) -> np.ndarray:
+    """Passive rotation by ``a`` rad in the (i, j) plane: R_ii = R_jj = c, R_ij = s,
+    R_ji = -s, 1 on the remaining axis; shape (..., 3, 3)."""
+    a = np.asarray(a, dtype=np.float64)
+    r = np.zeros(a.shape + (3, 3))
+    c, s = np.cos(a), np.sin(a)
+    r[..., 3 - i - j, 3 - i - j] = 1.0
+    r[..., i, i] = r[..., j, j] = c
+    r[..., i, j] = s
+    r[..., j, i] = -s
+    return r
+
+
 def rot_x(a: np.ndarray | float) -> np.ndarray:
     """Passive rotation about x by ``a`` rad: ``[[1,0,0],[0,c,s],[0,-s,c]]``; shape (..., 3, 3)."""
-    a = np.asarray(a, dtype=np.float64)
-    c, s = np.cos(a), np.sin(a)
-    o, z = np.ones_like(a), np.zeros_like(a)
-    return np.stack([o, z, z, z, c, s, z, -s, c], axis=-1).reshape(a.shape + (3, 3))
+    return _passive_rotation(a, 1, 2)
 
 
 def rot_y(a: np.ndarray | float) -> np.ndarray:
     """Passive rotation about y by ``a`` rad: ``[[c,0,-s],[0,1,0],[s,0,c]]``; shape (..., 3, 3)."""
-    a = np.asarray(a, dtype=np.float64)
-    c, s = np.cos(a), np.sin(a)
-    o, z = np.ones_like(a), np.zeros_like(a)
-    return np.stack([c, z, -s, z, o, z, s, z, c], axis=-1).reshape(a.shape + (3, 3))
+    return _passive_rotation(a, 2, 0)
 
 
 def rot_z(a: np.ndarray | float) -> np.ndarray:
     """Passive rotation about z by ``a`` rad: ``[[c,s,0],[-s,c,0],[0,0,1]]``; shape (..., 3, 3)."""
-    a = np.asarray(a, dtype=np.float64)
-    c, s = np.cos(a), np.sin(a)
-    o, z = np.ones_like(a), np.zeros_like(a)
-    return np.stack([c, s, z, -s, c, z, z, z, o], axis=-1).reshape(a.shape + (3, 3))
+    return _passive_rotation(a, 0, 1)
 
 
 def ptz_rotation(pan, tilt, roll=0.0, base_tilt=BASE_TILT_LEVEL) -> np.ndarray:
-    """World-to-camera rotation ``Q_tilt Q_pan S_roll S_basetilt``; angles in rad, (..., 3, 3)."""
-    pan, tilt, roll, base_tilt = np.broadcast_arrays(
-        *(np.asarray(v, dtype=np.float64) for v in (pan, tilt, roll, base_tilt)))
-    return rot_x(tilt) @ rot_y(pan) @ rot_z(roll) @ rot_x(base_tilt)
+    """World-to-camera rotation ``Q_tilt Q_pan S_roll S_basetilt``; angles in rad, (..., 3, 3).
+
+    ``rot_x(tilt) @ rot_y(pan) @ rot_z(roll)`` is written out (the refinement builds it ~50
+    times per frame), then multiplied by ``rot_x(base_tilt)``."""
+    shape = np.broadcast_shapes(*(np.shape(v) for v in (pan, tilt, roll, base_tilt)))
+    cp, sp = np.cos(pan), np.sin(pan)
+    ct, st = np.cos(tilt), np.sin(tilt)
+    cr, sr = np.cos(roll), np.sin(roll)
+    a = np.empty(shape + (3, 3))
+    a[..., 0, 0], a[..., 0, 1], a[..., 0, 2] = cp * cr, cp * sr, -sp
+    a[..., 1, 0] = st * sp * cr - ct * sr
+    a[..., 1, 1] = st * sp * sr + ct * cr
+    a[..., 1, 2] = st * cp
+    a[..., 2, 0] = ct * sp * cr + st * sr
+    a[..., 2, 1] = ct * sp * sr - st * cr
+    a[..., 2, 2] = ct * cp
+    return a @ rot_x(base_tilt)
 
 
 def ptz_angles(rotation: np.ndarray, base_tilt=BASE_TILT_LEVEL) -> tuple[np.ndarray, ...]:
@@ -84,13 +101,20 @@ def intrinsics(focal_length, image_size: ImageSize) -> np.ndarray:
 
 def homographies(focal_length, pan, tilt, roll, center, image_size: ImageSize,
                  base_tilt=BASE_TILT_LEVEL) -> np.ndarray:
-    """H_field_to_image (..., 3, 3) of PTZ cameras; f in px, angles in rad, centre in m."""
-    r = ptz_rotation(pan, tilt, roll, base_tilt)
+    """H_field_to_image (..., 3, 3) of PTZ cameras; f in px, angles in rad, centre in m.
+
+    H = K R [e1 e2 -C]: its columns are K r1, K r2 and -K R C (r_i the columns of R)."""
+    kr = ptz_rotation(pan, tilt, roll, base_tilt)
+    f = np.asarray(focal_length, dtype=np.float64)[..., None]
+    kr[..., :2, :] *= f[..., None]
+    kr[..., 0, :] += image_size[0] / 2.0 * kr[..., 2, :]
+    kr[..., 1, :] += image_size[1] / 2.0 * kr[..., 2, :]
     c = np.asarray(center, dtype=np.float64)
-    a = np.zeros(np.broadcast_shapes(r.shape[:-2], c.shape[:-1]) + (3, 3))
-    a[..., 0, 0] = a[..., 1, 1] = 1.0
-    a[..., :, 2] = -c
-    return intrinsics(focal_length, image_size) @ r @ a
+    shape = np.broadcast_shapes(kr.shape[:-2], c.shape[:-1])
+    h = np.empty(shape + (3, 3))
+    h[..., :2] = kr[..., :2]
+    h[..., 2] = -(kr @ c[..., None])[..., 0]
+    return h
 
 
 def apply_homography(h: np.ndarray, points: np.ndarray) -> np.ndarray:

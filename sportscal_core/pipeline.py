@@ -15,6 +15,7 @@ import numpy as np
 from .camera import PTZCamera
 from .database import FeatureDatabase
 from .detect import MarkingDetector
+from .engine import render_edges
 from .features import EdgeFeature
 from .fields import FieldTemplate
 from .refine import Alignment, RefineConfig, observe, refine
@@ -77,6 +78,14 @@ class Calibrator:
         self.detector = detector
         self.sport = database.sport
         self._cameras = database.camera_batch()
+
+    def warm_up(self) -> None:
+        """Calibrate one frame rendered from the database's first pose: compiles the
+        alignment kernel (seconds on a cold numba cache) and runs the first network call,
+        so that the first real frame is not slow."""
+        cam = self._cameras[0]
+        self.calibrate(render_edges(cam.homography, self.template, cam.image_size,
+                                    line_width_px=3.0))
 
     def candidates(self, edges: np.ndarray, image_size: tuple[int, int]) -> list[PTZCamera]:
         """Retrieved cameras (nearest first), scaled to ``image_size``."""

@@ -33,7 +33,8 @@ from functools import lru_cache
 import cv2
 import numpy as np
 
-from .camera import PTZCamera, homographies
+from .alignment_kernel import align_batch, points_near_view, ptz_homographies
+from .camera import PTZCamera
 from .engine import truncated_distance
 from .fields import FieldTemplate
 
@@ -61,10 +62,11 @@ class RefineConfig:
     coarse level too made no difference on ``bench synthetic``)."""
     polish_iterations: int = 3
     """8-parameter homography iterations at the finest level (0: camera only)."""
-    max_model_points: tuple[int, ...] = (250, 600)
+    max_model_points: tuple[int, ...] = (150, 600)
     """Template marking points used at each level: those near the view, evenly thinned to at
-    most this many (zoomed views keep the full 0.5 m spacing)."""
-    max_observed_points: tuple[int, ...] = (250, 800)
+    most this many (zoomed views keep the full 0.5 m spacing). 250 on the coarse level
+    scored the same on ``bench worldcup``, slower; fewer on the finest loses precision."""
+    max_observed_points: tuple[int, ...] = (150, 800)
     """Observed edge pixels kept at each level (evenly subsampled) for the backward term."""
     inlier_px: float = 4.0
     """A point within this distance (px at 1280 width) counts as aligned."""
@@ -160,196 +162,119 @@ def template_model(template: FieldTemplate, spacing_m: float = POINT_SPACING_M) 
     return model
 
 
-def _sample(maps: np.ndarray, x: np.ndarray, y: np.ndarray) -> np.ndarray:
-    """Bilinear samples (..., C) float64 of an (h, w, C) float32 map at float pixel coords of
-    any shape (OpenCV remap: 1/32 px weights, border replicated)."""
-    shape = x.shape
-    n = x.size
-    if n == 0:
-        return np.zeros(shape + (maps.shape[2],))
-    cols = min(n, 8192)
-    rows = -(-n // cols)
-    mx = np.zeros(rows * cols, np.float32)
-    my = np.zeros(rows * cols, np.float32)
-    mx[:n], my[:n] = x.ravel(), y.ravel()
-    out = cv2.remap(maps, mx.reshape(rows, cols), my.reshape(rows, cols), cv2.INTER_LINEAR,
-                    borderMode=cv2.BORDER_REPLICATE)
-    return out.reshape(rows * cols, -1)[:n].astype(np.float64).reshape(shape + (-1,))
-
-
 class _LevelProblem:
     """Batched robust residuals at one pyramid level for level homographies M (B, 3, 3)
-    (field metres -> level px), with Jacobians w.r.t. vec(M)."""
+    (field metres -> level px), with normal equations w.r.t. vec(M) (compiled kernel)."""
 
     def __init__(self, level: DistanceLevel, model: TemplateModel, config: RefineConfig,
                  index: int):
         self.level, self.model, self.config = level, model, config
         self.sigma2 = (level.truncation / 3.0) ** 2
-        self.backward_weight = config.backward_weight
         self.max_points = config.max_model_points[index]
         self.points, self.owner = model.points, model.owner
         self.spacing_m = POINT_SPACING_M
+        self.to_map = np.array([model.to_map[0, 0], model.to_map[0, 2], model.to_map[1, 2]])
         self.n_reference: np.ndarray | None = None
         """(B,) model points in view at the start; fewer in view later count as unaligned."""
 
     def restrict_to_view(self, m: np.ndarray, margin: float = 0.25) -> None:
         """Drop marking points far outside the view of every start M (B, 3, 3): at most a
         ``margin`` share of the image size beyond its border (zoomed views see few points)."""
-        q = self.points @ m.transpose(0, 2, 1)
-        with np.errstate(divide="ignore", invalid="ignore"):
-            u = q[..., :2] / q[..., 2:3]
         w, h = self.level.size
-        near = (q[..., 2] > 0) & (u[..., 0] > -margin * w) & (u[..., 0] < (1 + margin) * w) & \
-            (u[..., 1] > -margin * h) & (u[..., 1] < (1 + margin) * h)
-        keep = np.flatnonzero(near.any(0))
+        keep = np.flatnonzero(points_near_view(np.ascontiguousarray(m, dtype=np.float64),
+                                               self.points, float(w), float(h), margin))
         stride = max(1, -(-len(keep) // self.max_points))
         keep = keep[::stride]
-        self.points, self.owner = self.points[keep], self.owner[keep]
+        self.points = np.ascontiguousarray(self.points[keep])
+        self.owner = self.owner[keep]
         self.spacing_m = stride * POINT_SPACING_M
 
-    def _rho(self, r: np.ndarray) -> np.ndarray:
-        """Geman-McClure, scaled to 1 at the truncation."""
-        t2 = self.level.truncation ** 2
-        return r * r / (r * r + self.sigma2) * (t2 + self.sigma2) / t2
+    def align(self, m: np.ndarray, idx: np.ndarray | None = None,
+              with_normal: bool = False) -> "_Residuals":
+        """Residuals, cost and (``with_normal``) normal equations of M (b, 3, 3), the
+        candidates ``idx`` (default: all) of the batch."""
+        n_ref = np.full(len(m), -1, np.int64) if self.n_reference is None else \
+            self.n_reference if idx is None else self.n_reference[idx]
+        out = align_batch(np.ascontiguousarray(m, dtype=np.float64), self.points,
+                          self.level.maps, self.level.edge_px, self.model.maps, self.to_map,
+                          float(self.level.truncation), float(self.sigma2),
+                          float(self.config.backward_weight), n_ref, with_normal)
+        return _Residuals(*out)
 
-    def residuals(self, m: np.ndarray) -> dict:
-        """Residuals of homographies M (B, 3, 3); invalid entries are marked in masks."""
-        lv, md, t = self.level, self.model, self.level.truncation
-        det = np.linalg.det(m)
-        m = np.where(np.abs(det)[:, None, None] > 1e-300, m, np.eye(3))
-        m_inv = np.linalg.inv(m)
-        # forward: template marking points in view
-        q = self.points @ m.transpose(0, 2, 1)
-        with np.errstate(divide="ignore", invalid="ignore"):
-            u = q[..., :2] / q[..., 2:3]
-        w, h = lv.size
-        # continuous pixel coordinates (pixel i covers [i, i+1)); maps are sampled at indices
-        inside = (q[..., 2] > 1e-12) & (u[..., 0] >= 0.5) & (u[..., 0] <= w - 0.5) & \
-            (u[..., 1] >= 0.5) & (u[..., 1] <= h - 0.5)
-        u = np.where(inside[..., None], u, 0.5)
-        sf = _sample(lv.maps, u[..., 0] - 0.5, u[..., 1] - 0.5)
-        rf = np.where(inside, sf[..., 0], t)
-        # backward: observed edge pixels onto the field, distance to the nearest marking
-        y = lv.edge_px @ m_inv.transpose(0, 2, 1)
-        front = y[..., 2] > 1e-12
-        with np.errstate(divide="ignore", invalid="ignore"):
-            y = y / y[..., 2:3]
-        mx = y[..., 0] * md.to_map[0, 0] + md.to_map[0, 2]
-        my = y[..., 1] * md.to_map[1, 1] + md.to_map[1, 2]
-        hm, wm = md.maps.shape[:2]
-        on = front & (mx >= 0) & (mx < wm - 1) & (my >= 0) & (my < hm - 1)
-        y = np.where(on[..., None], y, 0.0)
-        mx, my = np.where(on, mx, 0.0), np.where(on, my, 0.0)
-        sb = _sample(md.maps, mx, my)
-        # image distance = field distance / |d(field distance)/d(pixel)| = F / |J^-T grad F|,
-        # J = d pixel / d field (2x2); isotropic scale where the gradient is undefined (ridges)
-        qb = y @ m.transpose(0, 2, 1)
-        with np.errstate(divide="ignore", invalid="ignore"):
-            izb = 1.0 / qb[..., 2]
-            ub = qb[..., :2] * izb[..., None]
-            jm = (m[:, None, :2, :2] - ub[..., :, None] * m[:, None, 2:3, :2]) * \
-                izb[..., None, None]
-            g = sb[..., 1:]
-            g_norm = np.linalg.norm(g, axis=-1)
-            det_j = jm[..., 0, 0] * jm[..., 1, 1] - jm[..., 0, 1] * jm[..., 1, 0]
-            n = g / np.maximum(g_norm, 1e-9)[..., None]
-            jit = np.stack([jm[..., 1, 1] * n[..., 0] - jm[..., 1, 0] * n[..., 1],
-                            jm[..., 0, 0] * n[..., 1] - jm[..., 0, 1] * n[..., 0]], axis=-1)
-            scale = np.where(g_norm > 0.3, np.abs(det_j) / np.linalg.norm(jit, axis=-1),
-                             np.sqrt(np.abs(det_j)))
-            rb = np.where(on, np.minimum(np.nan_to_num(sb[..., 0] * scale, nan=t, posinf=t), t),
-                          t)
-        return {"m": m, "m_inv": m_inv, "rf": rf, "inside": inside, "u": u, "gf": sf[..., 1:],
-                "rb": rb, "y": y, "gb": g, "scale": np.nan_to_num(scale)}
-
-    def cost(self, res: dict) -> np.ndarray:
-        """(B,) normalised robust cost in [0, 1]."""
-        n_in = res["inside"].sum(1)
-        n_ref = n_in if self.n_reference is None else np.maximum(self.n_reference, n_in)
-        f = (np.where(res["inside"], self._rho(res["rf"]), 0.0).sum(1) + n_ref - n_in) / \
-            np.maximum(n_ref, 1)
-        f = np.where(n_in >= 8, f, 1.0)
-        b = self._rho(res["rb"]).mean(1) if res["rb"].shape[1] else np.ones(len(f))
-        wb = self.backward_weight
-        return (f + wb * b) / (1 + wb)
-
-    def normal_equations(self, res: dict, dm_dp: np.ndarray):
-        """J^T W J (B, P, P) and J^T W r (B, P) for parameters with dvec(M)/dp (B, 9, P)."""
-        t, s2, wb = self.level.truncation, self.sigma2, self.backward_weight
-        rf, rb = res["rf"], res["rb"]
-        # forward: d r / d m_ij = (grad . dproject(q))_i p_j
-        q = self.points @ res["m"].transpose(0, 2, 1)
-        iz = np.where(res["inside"], 1.0 / np.where(res["inside"], q[..., 2], 1.0), 0.0)
-        gf = res["gf"]
-        c = np.concatenate([gf * iz[..., None], (-(gf * res["u"]).sum(-1) * iz)[..., None]], -1)
-        jf = (c[..., :, None] * self.points[None, :, None, :]).reshape(*rf.shape, 9)
-        wf = np.where(rf < t, s2 / (rf * rf + s2) ** 2, 0.0) / \
-            np.maximum(res["inside"].sum(1), 1)[:, None]
-        # backward: x = pi(M^-1 q), dy/dm_ij = -M^-1[:, i] y_j (y normalised)
-        y, gb = res["y"], res["gb"]
-        cb = np.concatenate([gb, -(gb * y[..., :2]).sum(-1, keepdims=True)], -1) @ res["m_inv"]
-        jb = -(cb[..., :, None] * y[..., None, :]).reshape(*rb.shape, 9) * res["scale"][..., None]
-        wbk = np.where(rb < t, s2 / (rb * rb + s2) ** 2, 0.0) * wb / max(rb.shape[1], 1)
-        jfp, jbp = jf @ dm_dp, jb @ dm_dp
-        jf_w = jfp.transpose(0, 2, 1) * wf[:, None, :]
-        jb_w = jbp.transpose(0, 2, 1) * wbk[:, None, :]
-        jtj = jf_w @ jfp + jb_w @ jbp
-        jtr = (jf_w @ rf[..., None] + jb_w @ rb[..., None])[..., 0]
-        return jtj, jtr
-
-    def quality(self, res: dict, min_length_m: float = 3.0) -> tuple[np.ndarray, ...]:
+    def quality(self, res: "_Residuals", min_length_m: float = 3.0) -> tuple[np.ndarray, ...]:
         """(precision, recall, visible points, markings structure) per candidate; structure
         sums what the aligned polylines (>= ``min_length_m`` aligned) pin down: 1 per
         straight line, 2 per curve (a homography needs about 3)."""
         inlier = self.config.inlier_px * self.level.size[0] / 1280.0
-        n_in = res["inside"].sum(1)
-        aligned = res["inside"] & (res["rf"] < inlier)
-        prec = aligned.sum(1) / np.maximum(n_in, 1)
-        rec = (res["rb"] < inlier).mean(1) if res["rb"].shape[1] else np.zeros(len(n_in))
+        aligned = res.rf < inlier
+        prec = aligned.sum(1) / np.maximum(res.n_in, 1)
+        rec = (res.rb < inlier).mean(1) if res.rb.shape[1] else np.zeros(len(res.n_in))
         n_poly = len(self.model.structure)
         counts = np.stack([np.bincount(self.owner[a], minlength=n_poly) for a in aligned])
         min_points = max(1, round(min_length_m / self.spacing_m))
         structure = ((counts >= min_points) * self.model.structure).sum(1)
-        return prec, rec, n_in, structure
+        return prec, rec, res.n_in, structure
+
+
+@dataclass(frozen=True)
+class _Residuals:
+    """What :func:`align_batch` returns for B homographies."""
+
+    cost: np.ndarray  # (B,) robust cost in [0, 1]
+    n_in: np.ndarray  # (B,) template points in view
+    rf: np.ndarray    # (B, N) forward residuals, inf outside the view
+    rb: np.ndarray    # (B, K) backward residuals
+    jtj: np.ndarray   # (B, 9, 9) J^T W J w.r.t. vec(M)
+    jtr: np.ndarray   # (B, 9) J^T W r
 
 
 def _lm(prob: _LevelProblem, params: np.ndarray, to_m, dm_dp, iterations: int):
-    """Batched Levenberg-Marquardt: params (B, P); M = to_m(params) (B, 3, 3), Jacobian
-    dm_dp(params) (B, 9, P). Returns (params, cost (B,), residuals)."""
-    res = prob.residuals(to_m(params))
-    prob.n_reference = res["inside"].sum(1)
-    cost = prob.cost(res)
+    """Batched Levenberg-Marquardt: params (B, P); M = to_m(params[idx], idx) (b, 3, 3) and
+    its Jacobian dm_dp(params[idx], idx) (b, 9, P) for candidates idx. Each step evaluates
+    only the candidates still searching. Returns (params, cost (B,))."""
+    params = np.array(params, dtype=np.float64)
+    everyone = np.arange(len(params))
+    prob.n_reference = None
+    res = prob.align(to_m(params, everyone), with_normal=iterations > 0)
+    prob.n_reference = res.n_in
+    cost = res.cost.copy()
     mu = np.full(len(params), 1e-3)
-    active = np.isfinite(cost) & (cost < 1.0)
+    active = np.flatnonzero(np.isfinite(cost) & (cost < 1.0))
     eye = np.eye(params.shape[1])
-    for _ in range(iterations):
-        if not active.any():
+    jtj_m, jtr_m = res.jtj[active], res.jtr[active]
+    for it in range(iterations):
+        if not len(active):
             break
-        jtj, jtr = prob.normal_equations(res, dm_dp(params))
+        if it:
+            res = prob.align(to_m(params[active], active), active, with_normal=True)
+            jtj_m, jtr_m = res.jtj, res.jtr
+        d = dm_dp(params[active], active)
+        dt = d.transpose(0, 2, 1)
+        jtj = dt @ jtj_m @ d
+        jtr = (dt @ jtr_m[..., None])[..., 0]
         diag = np.einsum("bii->bi", jtj)[:, :, None] * eye + 1e-12 * eye
-        improved = np.zeros(len(params), bool)
+        pending = np.arange(len(active))  # positions in ``active`` without a better step yet
+        gain = np.zeros(len(active))
         for _ in range(4):
+            idx = active[pending]
             try:
-                delta = np.linalg.solve(jtj + mu[:, None, None] * diag, -jtr[..., None])[..., 0]
+                delta = np.linalg.solve(jtj[pending] + mu[idx, None, None] * diag[pending],
+                                        -jtr[pending, :, None])[..., 0]
             except np.linalg.LinAlgError:
                 break
-            delta = np.where((active & ~improved)[:, None] & np.isfinite(delta), delta, 0.0)
-            trial = params + delta
-            res_t = prob.residuals(to_m(trial))
-            cost_t = prob.cost(res_t)
-            better = (cost_t < cost) & active & ~improved
-            gain = np.where(better, cost - cost_t, 0.0)
-            params = np.where(better[:, None], trial, params)
-            res = {k: np.where(better.reshape((-1,) + (1,) * (v.ndim - 1)), res_t[k], v)
-                   for k, v in res.items()}
-            cost = np.where(better, cost_t, cost)
-            mu = np.where(better, np.maximum(mu * 0.3, 1e-7), np.where(active & ~improved,
-                                                                        mu * 8, mu))
-            improved |= better
-            if improved[active].all():
+            finite = np.isfinite(delta).all(1)
+            trial = params[idx] + np.where(finite[:, None], delta, 0.0)
+            cost_t = prob.align(to_m(trial, idx), idx).cost
+            better = finite & (cost_t < cost[idx])
+            gain[pending[better]] = cost[idx[better]] - cost_t[better]
+            params[idx[better]] = trial[better]
+            cost[idx[better]] = cost_t[better]
+            mu[idx] = np.where(better, np.maximum(mu[idx] * 0.3, 1e-7), mu[idx] * 8)
+            pending = pending[~better]
+            if not len(pending):
                 break
-        active &= improved & (gain > 1e-3 * cost)
-    return params, cost, res
+        active = active[gain > 1e-3 * cost[active]]
+    return params, cost
 
 
 _CAMERA_STEPS = np.array([1e-6, 1e-7, 1e-7, 1e-7, 1e-5, 1e-5, 1e-5])
@@ -363,41 +288,38 @@ def _camera_arrays(cams: list[PTZCamera], free_center: bool) -> np.ndarray:
 
 
 def _camera_fns(centers: np.ndarray, image_size, base_tilt: float, scale: float):
-    """M(p) (B, 3, 3) and dvec(M)/dp (B, 9, P) of camera parameters at one level; ``centers``
-    (B, 3) is used when p has no centre columns."""
-    s = np.diag([scale, scale, 1.0])
+    """M(p, idx) (b, 3, 3) and dvec(M)/dp (b, 9, P) of camera parameters p (b, P) of the
+    candidates idx at one level; ``centers`` (B, 3) is used when p has no centre columns."""
+    cx, cy = image_size[0] / 2.0, image_size[1] / 2.0
 
-    def hs(p: np.ndarray, c: np.ndarray) -> np.ndarray:
-        center = p[:, 4:7] if p.shape[1] > 4 else c
-        return s @ homographies(np.exp(p[:, 0]), p[:, 1], p[:, 2], p[:, 3], center, image_size,
-                                base_tilt)
+    def to_m(p: np.ndarray, idx: np.ndarray) -> np.ndarray:
+        return ptz_homographies(p, centers[idx], cx, cy, scale, base_tilt)
 
-    def to_m(p: np.ndarray) -> np.ndarray:
-        return hs(p, centers)
-
-    def dm_dp(p: np.ndarray) -> np.ndarray:
+    def dm_dp(p: np.ndarray, idx: np.ndarray) -> np.ndarray:
         b, n = p.shape
         steps = _CAMERA_STEPS[:n]
         probe = np.concatenate([p[:, None, :] + np.diag(steps), p[:, None, :] - np.diag(steps)],
                                axis=1).reshape(-1, n)
-        hp = hs(probe, np.repeat(centers, 2 * n, axis=0)).reshape(b, 2 * n, 9)
+        hp = ptz_homographies(probe, np.repeat(centers[idx], 2 * n, axis=0), cx, cy, scale,
+                              base_tilt).reshape(b, 2 * n, 9)
         return ((hp[:, :n] - hp[:, n:]) / (2 * steps[None, :, None])).transpose(0, 2, 1)
 
     return to_m, dm_dp
 
 
 def _homography_fns(m0: np.ndarray):
-    """M(d) = M0 (I + A(d)) with 8 free entries (batched), and its constant Jacobian."""
+    """M(d, idx) = M0[idx] (I + A(d)) with 8 free entries (batched), and its constant
+    Jacobian."""
     basis = np.zeros((8, 9))
     basis[np.arange(8), np.arange(8)] = 1.0
     jac = np.einsum("bij,kjl->bkil", m0, basis.reshape(8, 3, 3)).reshape(len(m0), 8, 9)
     jac = jac.transpose(0, 2, 1)
 
-    def to_m(d: np.ndarray) -> np.ndarray:
+    def to_m(d: np.ndarray, idx: np.ndarray) -> np.ndarray:
         a = np.concatenate([d, np.zeros((len(d), 1))], axis=1).reshape(-1, 3, 3)
-        return m0 @ (np.eye(3) + a)
+        return m0[idx] @ (np.eye(3) + a)
 
-    return to_m, lambda d: jac
+    return to_m, lambda d, idx: jac[idx]
 
 
 def refine_level(levels: list[DistanceLevel], template: FieldTemplate, cams: list[PTZCamera],
@@ -409,8 +331,8 @@ def refine_level(levels: list[DistanceLevel], template: FieldTemplate, cams: lis
     free = config.free_center and free_center
     centers = np.array([c.center for c in cams])
     to_m, dm_dp = _camera_fns(centers, cams[0].image_size, cams[0].base_tilt, level.scale)
-    prob.restrict_to_view(to_m(_camera_arrays(cams, free)))
-    p, cost, _ = _lm(prob, _camera_arrays(cams, free), to_m, dm_dp, iterations)
+    prob.restrict_to_view(to_m(_camera_arrays(cams, free), np.arange(len(cams))))
+    p, cost = _lm(prob, _camera_arrays(cams, free), to_m, dm_dp, iterations)
     out = [PTZCamera(float(np.exp(r[0])), float(r[1]), float(r[2]),
                      r[4:7] if free else c.center, c.image_size, float(r[3]), c.base_tilt)
            for r, c in zip(p, cams)]
@@ -424,7 +346,7 @@ def evaluate(levels: list[DistanceLevel], template: FieldTemplate, hs: np.ndarra
     prob = _LevelProblem(level, template_model(template), config, index)
     m = np.diag([level.scale, level.scale, 1.0]) @ hs
     prob.restrict_to_view(m)
-    return prob.cost(prob.residuals(m))
+    return prob.align(m).cost
 
 
 def refine(levels: list[DistanceLevel], template: FieldTemplate, cams: list[PTZCamera],
@@ -434,27 +356,32 @@ def refine(levels: list[DistanceLevel], template: FieldTemplate, cams: list[PTZC
     full-resolution frame."""
     if not cams:
         raise ValueError("refine needs at least one starting camera")
+    finest = len(levels) - 1
     for index, iterations, keep, free in config.schedule:
         cams, cost = refine_level(levels, template, cams, index, iterations, config, free)
-        order = np.argsort(cost)[:keep]
-        cams = [cams[i] for i in order]
+        if keep < len(cams):
+            # rank on the finest level: the coarse level's wide truncation gives the basin,
+            # not the evidence to choose between candidates that both roughly fit
+            if index != finest:
+                cost = evaluate(levels, template, np.stack([c.homography for c in cams]),
+                                finest, config)
+            cams = [cams[i] for i in np.argsort(cost)[:keep]]
     cam = cams[0]
-    finest = levels[-1]
-    model = template_model(template)
-    prob = _LevelProblem(finest, model, config, len(levels) - 1)
-    s = np.diag([finest.scale, finest.scale, 1.0])
+    level = levels[finest]
+    prob = _LevelProblem(level, template_model(template), config, finest)
+    s = np.diag([level.scale, level.scale, 1.0])
     m = (s @ cam.homography)[None]
     prob.restrict_to_view(m)
     if config.polish_iterations:
         to_m, dm_dp = _homography_fns(m)
-        d, _, res = _lm(prob, np.zeros((1, 8)), to_m, dm_dp, config.polish_iterations)
-        m = to_m(d)
+        d, _ = _lm(prob, np.zeros((1, 8)), to_m, dm_dp, config.polish_iterations)
+        m = to_m(d, np.arange(1))
     prob.n_reference = None
-    res = prob.residuals(m)
+    res = prob.align(m)
     precision, recall, n_vis, structure = prob.quality(res)
     h = np.linalg.inv(s) @ m[0]
     return Alignment(h / np.linalg.norm(h), cam, float(precision[0]), float(recall[0]),
-                     float(prob.cost(res)[0]), int(n_vis[0]), int(structure[0]))
+                     float(res.cost[0]), int(n_vis[0]), int(structure[0]))
 
 
 def visible_structure(template: FieldTemplate, h_full: np.ndarray, image_size: tuple[int, int],

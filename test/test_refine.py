@@ -3,7 +3,8 @@ occlusion and clutter, and reports alignment quality honestly."""
 import numpy as np
 import pytest
 
-from sportscal_core.camera import PTZCamera
+from sportscal_core.alignment_kernel import ptz_homographies
+from sportscal_core.camera import BASE_TILT_LEVEL, PTZCamera, homographies
 from sportscal_core.engine import render_edges
 from sportscal_core.fields import load_template
 from sportscal_core.metrics import iou_part
@@ -116,3 +117,27 @@ def test_blank_and_bad_edge_images():
             observe(bad)
     with pytest.raises(ValueError):
         refine(levels, TEMPLATE, [])
+
+
+def test_compiled_camera_homographies_match_the_camera_model():
+    rng = np.random.default_rng(3)
+    n = 32
+    f = rng.uniform(800, 6000, n)
+    pan, tilt, roll = rng.uniform(-0.8, 0.8, n), rng.uniform(-0.5, 0.1, n), rng.normal(0, .02, n)
+    center = rng.normal([52, -40, 15], 10, (n, 3))
+    ref = np.diag([0.25, 0.25, 1.0]) @ homographies(f, pan, tilt, roll, center, SIZE)
+    params = np.column_stack([np.log(f), pan, tilt, roll])
+    fixed = ptz_homographies(params, center, 640.0, 360.0, 0.25, BASE_TILT_LEVEL)
+    free = ptz_homographies(np.column_stack([params, center]), np.zeros((0, 3)), 640.0, 360.0,
+                            0.25, BASE_TILT_LEVEL)
+    np.testing.assert_allclose(fixed, ref, rtol=1e-12, atol=1e-9)
+    np.testing.assert_allclose(free, ref, rtol=1e-12, atol=1e-9)
+
+
+def test_degenerate_homographies_explain_nothing(cameras):
+    cam = cameras[0]
+    levels = observe(render_edges(cam.homography, TEMPLATE, SIZE, line_width_px=4))
+    bad = np.stack([cam.homography, np.zeros((3, 3)), np.full((3, 3), np.nan)])
+    costs = evaluate(levels, TEMPLATE, bad)
+    assert costs[0] < 0.05
+    np.testing.assert_array_equal(costs[1:], 1.0)

@@ -1,0 +1,249 @@
+"""Compiled inner loop of the refinement: robust residuals, cost and normal equations of a
+batch of homographies against one distance-pyramid level.
+
+This is the one place sportscal compiles Python (numba): the same computation as a chain
+of numpy operations costs 0.4-1.3 ms per call, almost all of it per-operation overhead on
+arrays of a few thousand points, and the refinement makes ~40 such calls per frame. Here
+one call is tens of microseconds. The maths is :mod:`sportscal_core.refine`'s (see there):
+
+* forward residual: the observed truncated distance image sampled at the template points
+  mapped by M (field metres -> level px, continuous pixel coordinates);
+* backward residual: the template's top-down distance map (metres) sampled at each observed
+  edge pixel mapped onto the field by M^-1, times the local image scale across the marking
+  (px per metre), truncated;
+* Geman-McClure robust cost scaled to 1 at the truncation, IRLS weights for the normal
+  equations J^T W J and J^T W r with respect to vec(M) (row-major, 9 entries).
+
+Bilinear sampling clamps at the border (OpenCV's BORDER_REPLICATE) with exact weights.
+"""
+from __future__ import annotations
+
+import numba as nb
+import numpy as np
+
+_OUTSIDE = np.inf
+"""Forward residual stored for template points outside the image (they are not counted)."""
+
+
+@nb.njit(cache=True, nogil=True, inline="always")
+def _bilinear(maps, x, y):
+    """(value, d/dx, d/dy) of an (h, w, 3) float32 map at pixel-centre coordinates (x, y)."""
+    h, w = maps.shape[0], maps.shape[1]
+    x = min(max(x, 0.0), w - 1.0)
+    y = min(max(y, 0.0), h - 1.0)
+    x0, y0 = int(x), int(y)
+    x1, y1 = min(x0 + 1, w - 1), min(y0 + 1, h - 1)
+    fx, fy = x - x0, y - y0
+    a, b = (1.0 - fx) * (1.0 - fy), fx * (1.0 - fy)
+    c, d = (1.0 - fx) * fy, fx * fy
+    out0 = a * maps[y0, x0, 0] + b * maps[y0, x1, 0] + c * maps[y1, x0, 0] + d * maps[y1, x1, 0]
+    out1 = a * maps[y0, x0, 1] + b * maps[y0, x1, 1] + c * maps[y1, x0, 1] + d * maps[y1, x1, 1]
+    out2 = a * maps[y0, x0, 2] + b * maps[y0, x1, 2] + c * maps[y1, x0, 2] + d * maps[y1, x1, 2]
+    return out0, out1, out2
+
+
+@nb.njit(cache=True, nogil=True, inline="always")
+def _accumulate(jtj, jtr, j, weight, r):
+    """Add weight * j j^T (upper triangle) and weight * j r to one candidate's sums."""
+    for a in range(9):
+        wa = weight * j[a]
+        jtr[a] += wa * r
+        for b in range(a, 9):
+            jtj[a, b] += wa * j[b]
+
+
+@nb.njit(cache=True, nogil=True)
+def ptz_homographies(params, centers, cx, cy, scale, base_tilt):
+    """H (B, 3, 3) of PTZ cameras, ``scale`` times in x and y (a pyramid level); params
+    (B, >= 4) log f (px), pan, tilt, roll (rad) [, centre (m)], centers (B, 3) used when
+    params has no centre columns; principal point (cx, cy) px. The compiled twin of
+    :func:`sportscal_core.camera.homographies` (test_refine checks they agree) for the
+    refinement's inner loop, which builds ~50 batches per frame."""
+    b = params.shape[0]
+    h = np.empty((b, 3, 3))
+    cb, sb = np.cos(base_tilt), np.sin(base_tilt)
+    for i in range(b):
+        f = np.exp(params[i, 0])
+        cp, sp = np.cos(params[i, 1]), np.sin(params[i, 1])
+        ct, st = np.cos(params[i, 2]), np.sin(params[i, 2])
+        cr, sr = np.cos(params[i, 3]), np.sin(params[i, 3])
+        if params.shape[1] > 4:
+            c0, c1, c2 = params[i, 4], params[i, 5], params[i, 6]
+        else:
+            c0, c1, c2 = centers[i, 0], centers[i, 1], centers[i, 2]
+        # A = rot_x(tilt) rot_y(pan) rot_z(roll); R = A rot_x(base_tilt)
+        a00, a01, a02 = cp * cr, cp * sr, -sp
+        a10, a11, a12 = st * sp * cr - ct * sr, st * sp * sr + ct * cr, st * cp
+        a20, a21, a22 = ct * sp * cr + st * sr, ct * sp * sr - st * cr, ct * cp
+        r = np.empty((3, 3))
+        r[0, 0], r[0, 1], r[0, 2] = a00, a01 * cb - a02 * sb, a01 * sb + a02 * cb
+        r[1, 0], r[1, 1], r[1, 2] = a10, a11 * cb - a12 * sb, a11 * sb + a12 * cb
+        r[2, 0], r[2, 1], r[2, 2] = a20, a21 * cb - a22 * sb, a21 * sb + a22 * cb
+        for row in range(3):
+            t = -(r[row, 0] * c0 + r[row, 1] * c1 + r[row, 2] * c2)
+            h[i, row, 0], h[i, row, 1], h[i, row, 2] = r[row, 0], r[row, 1], t
+        for col in range(3):
+            h[i, 0, col] = scale * (f * h[i, 0, col] + cx * h[i, 2, col])
+            h[i, 1, col] = scale * (f * h[i, 1, col] + cy * h[i, 2, col])
+    return h
+
+
+@nb.njit(cache=True, nogil=True)
+def points_near_view(m, points, width, height, margin):
+    """(N,) bool: template points (N, 3) that some M (B, 3, 3) maps in front of the camera
+    and at most ``margin`` of the image size (width x height px) beyond its border."""
+    near = np.zeros(points.shape[0], np.bool_)
+    lo_x, hi_x = -margin * width, (1.0 + margin) * width
+    lo_y, hi_y = -margin * height, (1.0 + margin) * height
+    for p in range(points.shape[0]):
+        px, py, pw = points[p, 0], points[p, 1], points[p, 2]
+        for i in range(m.shape[0]):
+            qz = m[i, 2, 0] * px + m[i, 2, 1] * py + m[i, 2, 2] * pw
+            if qz <= 0.0:
+                continue
+            u = (m[i, 0, 0] * px + m[i, 0, 1] * py + m[i, 0, 2] * pw) / qz
+            v = (m[i, 1, 0] * px + m[i, 1, 1] * py + m[i, 1, 2] * pw) / qz
+            if lo_x < u < hi_x and lo_y < v < hi_y:
+                near[p] = True
+                break
+    return near
+
+
+@nb.njit(cache=True, nogil=True)
+def _inverse3(a, out):
+    """Inverse of a 3x3 matrix into ``out``; False (out untouched) if singular or not finite."""
+    c00 = a[1, 1] * a[2, 2] - a[1, 2] * a[2, 1]
+    c01 = a[1, 2] * a[2, 0] - a[1, 0] * a[2, 2]
+    c02 = a[1, 0] * a[2, 1] - a[1, 1] * a[2, 0]
+    det = a[0, 0] * c00 + a[0, 1] * c01 + a[0, 2] * c02
+    if not np.isfinite(det) or abs(det) < 1e-300:
+        return False
+    inv = 1.0 / det
+    out[0, 0], out[1, 0], out[2, 0] = c00 * inv, c01 * inv, c02 * inv
+    out[0, 1] = (a[0, 2] * a[2, 1] - a[0, 1] * a[2, 2]) * inv
+    out[1, 1] = (a[0, 0] * a[2, 2] - a[0, 2] * a[2, 0]) * inv
+    out[2, 1] = (a[0, 1] * a[2, 0] - a[0, 0] * a[2, 1]) * inv
+    out[0, 2] = (a[0, 1] * a[1, 2] - a[0, 2] * a[1, 1]) * inv
+    out[1, 2] = (a[0, 2] * a[1, 0] - a[0, 0] * a[1, 2]) * inv
+    out[2, 2] = (a[0, 0] * a[1, 1] - a[0, 1] * a[1, 0]) * inv
+    return True
+
+
+@nb.njit(cache=True, nogil=True)
+def align_batch(m, points, level_maps, edge_px, field_maps, to_map, truncation,
+                sigma2, backward_weight, n_reference, with_normal):
+    """Residuals, cost and (optionally) normal equations of homographies M (B, 3, 3); a
+    singular or non-finite M explains nothing (cost 1, zero normal equations).
+
+    points (N, 3) homogeneous template points (m); level_maps (h, w, 3) observed truncated
+    distance (level px) and its gradient; edge_px (K, 3) homogeneous observed edge pixel
+    centres (level px); field_maps (hm, wm, 3) template distance (m) and gradient; to_map
+    (3,) scale, x offset, y offset of field metres -> field-map pixels; n_reference (B,)
+    points in view at the start of the LM run (< 0: use the current count).
+
+    Returns cost (B,) in [0, 1], n_in (B,) points in view, rf (B, N) forward residuals
+    (inf outside the view), rb (B, K) backward residuals, and J^T W J (B, 9, 9), J^T W r
+    (B, 9) with respect to vec(M) (zeros unless ``with_normal``).
+    """
+    nb_, n, k = m.shape[0], points.shape[0], edge_px.shape[0]
+    h, w = level_maps.shape[0], level_maps.shape[1]
+    hm, wm = field_maps.shape[0], field_maps.shape[1]
+    t, s2 = truncation, sigma2
+    rho_scale = (t * t + s2) / (t * t)
+    cost = np.ones(nb_)
+    n_in = np.zeros(nb_, np.int64)
+    rf = np.full((nb_, n), _OUTSIDE)
+    rb = np.full((nb_, k), t)
+    jtj = np.zeros((nb_, 9, 9))
+    jtr = np.zeros((nb_, 9))
+    jf = np.zeros(9)
+    jtj_f, jtr_f = np.zeros((9, 9)), np.zeros(9)
+    jtj_b, jtr_b = np.zeros((9, 9)), np.zeros(9)
+    vi = np.zeros((3, 3))
+    for i in range(nb_):
+        mi = m[i]
+        if not _inverse3(mi, vi):
+            continue
+        jtj_f[:] = 0.0
+        jtr_f[:] = 0.0
+        jtj_b[:] = 0.0
+        jtr_b[:] = 0.0
+        rho_f = 0.0
+        count = 0
+        for p in range(n):
+            px, py, pw = points[p, 0], points[p, 1], points[p, 2]
+            qz = mi[2, 0] * px + mi[2, 1] * py + mi[2, 2] * pw
+            if qz <= 1e-12:
+                continue
+            iz = 1.0 / qz
+            u = (mi[0, 0] * px + mi[0, 1] * py + mi[0, 2] * pw) * iz
+            v = (mi[1, 0] * px + mi[1, 1] * py + mi[1, 2] * pw) * iz
+            if u < 0.5 or u > w - 0.5 or v < 0.5 or v > h - 0.5:
+                continue
+            d, gx, gy = _bilinear(level_maps, u - 0.5, v - 0.5)
+            count += 1
+            rf[i, p] = d
+            rho_f += d * d / (d * d + s2) * rho_scale
+            if with_normal and d < t:
+                c0, c1 = gx * iz, gy * iz
+                c2 = -(gx * u + gy * v) * iz
+                jf[0], jf[1], jf[2] = c0 * px, c0 * py, c0 * pw
+                jf[3], jf[4], jf[5] = c1 * px, c1 * py, c1 * pw
+                jf[6], jf[7], jf[8] = c2 * px, c2 * py, c2 * pw
+                _accumulate(jtj_f, jtr_f, jf, s2 / (d * d + s2) ** 2, d)
+        n_in[i] = count
+        n_ref = count if n_reference[i] < 0 else max(n_reference[i], count)
+        f = (rho_f + n_ref - count) / max(n_ref, 1) if count >= 8 else 1.0
+        rho_b = 0.0
+        wb = backward_weight / max(k, 1)
+        for e in range(k):
+            ex, ey, ew = edge_px[e, 0], edge_px[e, 1], edge_px[e, 2]
+            yz = vi[2, 0] * ex + vi[2, 1] * ey + vi[2, 2] * ew
+            r = t
+            if yz > 1e-12:
+                y0 = (vi[0, 0] * ex + vi[0, 1] * ey + vi[0, 2] * ew) / yz
+                y1 = (vi[1, 0] * ex + vi[1, 1] * ey + vi[1, 2] * ew) / yz
+                mx = y0 * to_map[0] + to_map[1]
+                my = y1 * to_map[0] + to_map[2]
+                if mx >= 0.0 and mx < wm - 1 and my >= 0.0 and my < hm - 1:
+                    dist, g0, g1 = _bilinear(field_maps, mx, my)
+                    # d pixel / d field (2x2) at this point, and the image distance
+                    # field distance / |J^-T grad|; isotropic where the gradient is undefined
+                    qz = mi[2, 0] * y0 + mi[2, 1] * y1 + mi[2, 2]
+                    izb = 1.0 / qz
+                    ub = (mi[0, 0] * y0 + mi[0, 1] * y1 + mi[0, 2]) * izb
+                    vb = (mi[1, 0] * y0 + mi[1, 1] * y1 + mi[1, 2]) * izb
+                    j00 = (mi[0, 0] - ub * mi[2, 0]) * izb
+                    j01 = (mi[0, 1] - ub * mi[2, 1]) * izb
+                    j10 = (mi[1, 0] - vb * mi[2, 0]) * izb
+                    j11 = (mi[1, 1] - vb * mi[2, 1]) * izb
+                    det_j = abs(j00 * j11 - j01 * j10)
+                    g_norm = np.sqrt(g0 * g0 + g1 * g1)
+                    scale = np.sqrt(det_j)
+                    if g_norm > 0.3:
+                        n0, n1 = g0 / g_norm, g1 / g_norm
+                        a0 = j11 * n0 - j10 * n1
+                        a1 = j00 * n1 - j01 * n0
+                        norm = np.sqrt(a0 * a0 + a1 * a1)
+                        scale = det_j / norm if norm > 0.0 else np.inf
+                    r = dist * scale
+                    if not np.isfinite(r) or r > t:
+                        r = t
+                    if with_normal and r < t:
+                        # d r / d M_ij = -scale (g' M^-1)_i y_j, g' = (g0, g1, -g.y)
+                        g2 = -(g0 * y0 + g1 * y1)
+                        for a in range(3):
+                            cb = -scale * (g0 * vi[0, a] + g1 * vi[1, a] + g2 * vi[2, a])
+                            jf[3 * a], jf[3 * a + 1], jf[3 * a + 2] = cb * y0, cb * y1, cb
+                        _accumulate(jtj_b, jtr_b, jf, s2 / (r * r + s2) ** 2, r)
+            rb[i, e] = r
+            rho_b += r * r / (r * r + s2) * rho_scale
+        b_cost = rho_b / k if k > 0 else 1.0
+        cost[i] = (f + backward_weight * b_cost) / (1.0 + backward_weight)
+        if with_normal:
+            wf = 1.0 / max(count, 1)
+            for a in range(9):
+                jtr[i, a] = wf * jtr_f[a] + wb * jtr_b[a]
+                for b in range(a, 9):
+                    jtj[i, a, b] = jtj[i, b, a] = wf * jtj_f[a, b] + wb * jtj_b[a, b]
+    return cost, n_in, rf, rb, jtj, jtr
