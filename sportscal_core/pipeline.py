@@ -8,6 +8,7 @@ observed edge (precision) and of observed edge pixels on the model (recall).
 from __future__ import annotations
 
 import time
+from collections.abc import Sequence
 from dataclasses import dataclass, field, replace
 
 import numpy as np
@@ -18,7 +19,7 @@ from .detect import MarkingDetector
 from .engine import render_edges
 from .features import EdgeFeature
 from .fields import FieldTemplate
-from .refine import Alignment, RefineConfig, observe, refine
+from .refine import Alignment, DistanceLevel, RefineConfig, observe, refine
 
 MIN_EDGE_PIXELS = 200
 """An edge image with fewer lit pixels (at 1280x720, scaled with the area) has no field."""
@@ -124,7 +125,8 @@ class Calibrator:
         return CameraEstimate(ok, reason, conf, a.homography, a.camera, a.precision, a.recall,
                               timing, state)
 
-    def relocalise(self, edges: np.ndarray, levels: list) -> tuple[Alignment, float]:
+    def relocalise(self, edges: np.ndarray, levels: Sequence[DistanceLevel]
+                   ) -> tuple[Alignment, float]:
         """Retrieve candidates and refine them; returns the alignment and retrieval ms."""
         t0 = time.perf_counter()
         cams = self.candidates(edges, (edges.shape[1], edges.shape[0]))
@@ -139,7 +141,7 @@ class Calibrator:
         if not self.has_markings(edges):
             return CameraEstimate(False, "no field markings", 0.0, None, None,
                                   timing_ms={"total": 1e3 * (time.perf_counter() - t0)})
-        levels = observe(edges, self.config.refine)
+        levels = observe(edges, self.config.refine).computed()
         t1 = time.perf_counter()
         best, retrieve_ms = self.relocalise(edges, levels)
         t2 = time.perf_counter()

@@ -27,6 +27,7 @@ accordingly.
 """
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 from functools import lru_cache
 
@@ -100,28 +101,52 @@ class Alignment:
     structure: int          # aligned markings: 1 per straight line, 2 per curve
 
 
-def observe(edges: np.ndarray, config: RefineConfig = RefineConfig()) -> list[DistanceLevel]:
+def observe(edges: np.ndarray, config: RefineConfig = RefineConfig()) -> "DistancePyramid":
     """Distance pyramid (coarse to fine) of a uint8 edge image (white markings on black)."""
-    if edges.ndim != 2 or edges.size == 0 or edges.dtype != np.uint8:
-        raise ValueError(f"edge image must be non-empty 2-D uint8, got {edges.dtype} "
-                         f"{edges.shape}")
-    h, w = edges.shape
-    levels = []
-    for lw, trunc_full, n_obs in zip(config.level_widths, config.truncation_px,
-                                     config.max_observed_points):
-        lw = min(lw, w)
+    return DistancePyramid(edges, config)
+
+
+class DistancePyramid(Sequence[DistanceLevel]):
+    """The distance levels of one edge image, coarse to fine, each computed on first use
+    (tracking needs only the finest)."""
+
+    def __init__(self, edges: np.ndarray, config: RefineConfig = RefineConfig()):
+        if edges.ndim != 2 or edges.size == 0 or edges.dtype != np.uint8:
+            raise ValueError(f"edge image must be non-empty 2-D uint8, got {edges.dtype} "
+                             f"{edges.shape}")
+        self.edges, self.config = edges, config
+        self._levels: list[DistanceLevel | None] = [None] * len(config.level_widths)
+
+    def __len__(self) -> int:
+        return len(self._levels)
+
+    def __getitem__(self, index: int) -> DistanceLevel:
+        index = range(len(self._levels))[index]
+        if self._levels[index] is None:
+            self._levels[index] = self._compute(index)
+        return self._levels[index]
+
+    def computed(self) -> "DistancePyramid":
+        """This pyramid with every level computed now (for per-stage timing)."""
+        for i in range(len(self)):
+            self[i]
+        return self
+
+    def _compute(self, index: int) -> DistanceLevel:
+        cfg, edges = self.config, self.edges
+        h, w = edges.shape
+        lw = min(cfg.level_widths[index], w)
         lh = max(1, round(h * lw / w))
         small = edges if lw == w else cv2.resize(edges, (lw, lh), interpolation=cv2.INTER_AREA)
         binary = (small >= 48).astype(np.uint8) * 255
-        trunc = trunc_full * lw / 1280.0
+        trunc = cfg.truncation_px[index] * lw / 1280.0
         dist = truncated_distance(binary, trunc)
         maps = cv2.merge([dist, cv2.Sobel(dist, cv2.CV_32F, 1, 0, ksize=3, scale=0.125),
                           cv2.Sobel(dist, cv2.CV_32F, 0, 1, ksize=3, scale=0.125)])
         ys, xs = np.nonzero(binary)
-        step = max(1, -(-len(xs) // n_obs))
+        step = max(1, -(-len(xs) // cfg.max_observed_points[index]))
         pts = np.stack([xs[::step] + 0.5, ys[::step] + 0.5, np.ones(len(xs[::step]))], axis=1)
-        levels.append(DistanceLevel(lw / w, (lw, lh), maps, pts.astype(np.float64), trunc))
-    return levels
+        return DistanceLevel(lw / w, (lw, lh), maps, pts.astype(np.float64), trunc)
 
 
 @dataclass(frozen=True)
@@ -322,8 +347,8 @@ def _homography_fns(m0: np.ndarray):
     return to_m, lambda d, idx: jac[idx]
 
 
-def refine_level(levels: list[DistanceLevel], template: FieldTemplate, cams: list[PTZCamera],
-                 index: int, iterations: int, config: RefineConfig = RefineConfig(),
+def refine_level(levels: Sequence[DistanceLevel], template: FieldTemplate,
+                 cams: list[PTZCamera], index: int, iterations: int, config: RefineConfig = RefineConfig(),
                  free_center: bool = True) -> tuple[list[PTZCamera], np.ndarray]:
     """Refine cameras (all at once) at pyramid level ``index``; returns them and their costs."""
     level = levels[index]
@@ -339,7 +364,7 @@ def refine_level(levels: list[DistanceLevel], template: FieldTemplate, cams: lis
     return out, cost
 
 
-def evaluate(levels: list[DistanceLevel], template: FieldTemplate, hs: np.ndarray,
+def evaluate(levels: Sequence[DistanceLevel], template: FieldTemplate, hs: np.ndarray,
              index: int = 0, config: RefineConfig = RefineConfig()) -> np.ndarray:
     """Robust alignment cost (B,) of full-res homographies (B, 3, 3) at one level, unrefined."""
     level = levels[index]
@@ -349,7 +374,7 @@ def evaluate(levels: list[DistanceLevel], template: FieldTemplate, hs: np.ndarra
     return prob.align(m).cost
 
 
-def refine(levels: list[DistanceLevel], template: FieldTemplate, cams: list[PTZCamera],
+def refine(levels: Sequence[DistanceLevel], template: FieldTemplate, cams: list[PTZCamera],
            config: RefineConfig = RefineConfig()) -> Alignment:
     """Multi-start refinement along ``config.schedule`` (all starts on the coarsest level, the
     best few on, ...), then the homography polish of the best. Cameras are for the
