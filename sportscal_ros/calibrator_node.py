@@ -22,7 +22,6 @@ msg_docs/calibrator.md and msg_docs/frames.md.
 """
 from __future__ import annotations
 
-import threading
 import time
 import traceback
 from collections import Counter, deque
@@ -33,7 +32,6 @@ import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from geometry_msgs.msg import PoseStamped
 from rcl_interfaces.msg import SetParametersResult
-from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
 from rclpy.node import Node
 from sensor_msgs.msg import CameraInfo, CompressedImage, Image, JointState
 from std_msgs.msg import Float64MultiArray
@@ -117,10 +115,7 @@ class CalibratorNode(Node):
         self._confidences: deque = deque(maxlen=100)
         self._last = None  # last CameraEstimate
         self._frames: deque = deque(maxlen=OVERLAY_CACHE)
-        self._lock = threading.Lock()
 
-        main_group = MutuallyExclusiveCallbackGroup()
-        self._image_group = MutuallyExclusiveCallbackGroup()
         self.pose_pub = self.create_publisher(PoseStamped, "camera_pose", OUTPUT_QOS)
         self.info_pub = self.create_publisher(CameraInfo, "camera_info", OUTPUT_QOS)
         self.ptz_pub = self.create_publisher(JointState, "ptz", OUTPUT_QOS)
@@ -130,12 +125,9 @@ class CalibratorNode(Node):
                                                 OUTPUT_QOS)
         self.diag_pub = self.create_publisher(DiagnosticArray, "/diagnostics", OUTPUT_QOS)
         self.image_sub = None
-        self.sub = self.create_subscription(Image, "edges", self._on_edges, INPUT_QOS,
-                                            callback_group=main_group)
-        self.timer = self.create_timer(self.period, self._publish_diagnostics,
-                                       callback_group=main_group)
-        self.overlay_timer = self.create_timer(0.5, self._update_image_subscription,
-                                               callback_group=main_group)
+        self.sub = self.create_subscription(Image, "edges", self._on_edges, INPUT_QOS)
+        self.timer = self.create_timer(self.period, self._publish_diagnostics)
+        self.overlay_timer = self.create_timer(0.5, self._update_image_subscription)
         self.add_on_set_parameters_callback(self._on_parameters)
         self.db_info = (f"{self.database or 'default'} ({len(db)} poses, feature "
                         f"{db.feature_info.get('name', db.feature_info.get('kind', '?'))})")
@@ -162,27 +154,23 @@ class CalibratorNode(Node):
         if wanted and self.image_sub is None:
             if self.compressed:
                 self.image_sub = self.create_subscription(
-                    CompressedImage, "image/compressed", self._on_frame, INPUT_QOS,
-                    callback_group=self._image_group)
+                    CompressedImage, "image/compressed", self._on_frame, INPUT_QOS)
             else:
-                self.image_sub = self.create_subscription(
-                    Image, "image", self._on_frame, INPUT_QOS, callback_group=self._image_group)
+                self.image_sub = self.create_subscription(Image, "image", self._on_frame,
+                                                          INPUT_QOS)
             self.get_logger().info(f"overlay subscribed: reading {self.image_sub.topic_name}")
         elif not wanted and self.image_sub is not None:
             self.destroy_subscription(self.image_sub)
             self.image_sub = None
-            with self._lock:
-                self._frames.clear()
+            self._frames.clear()
 
     def _on_frame(self, msg) -> None:
-        with self._lock:
-            self._frames.append((stamp_ns(msg.header), msg))
+        self._frames.append((stamp_ns(msg.header), msg))
 
     def _frame_for(self, stamp: int):
-        with self._lock:
-            for s, msg in reversed(self._frames):
-                if s == stamp:
-                    return msg
+        for s, msg in reversed(self._frames):
+            if s == stamp:
+                return msg
         return None
 
     def _publish_overlay(self, header, estimate) -> None:
@@ -324,7 +312,7 @@ class CalibratorNode(Node):
 
 def main(args=None) -> int:
     """Console script ``calibrator`` (``ros2 run sportscal_ros calibrator``)."""
-    return run_node(CalibratorNode, args, multithreaded=True)
+    return run_node(CalibratorNode, args)
 
 
 if __name__ == "__main__":

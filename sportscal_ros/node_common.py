@@ -152,8 +152,7 @@ class FrameStats:
         return out
 
 
-def run_node(make_node: Callable, args: Sequence[str] | None = None,
-             multithreaded: bool = False) -> int:
+def run_node(make_node: Callable, args: Sequence[str] | None = None) -> int:
     """Create a node and spin it until SIGINT/SIGTERM; returns the exit status.
 
     Calls ``ensure_fastdds_profile()`` before ``rclpy.init``. A :class:`StartupError` raised by
@@ -162,8 +161,7 @@ def run_node(make_node: Callable, args: Sequence[str] | None = None,
     from sportscal_ros.dds_profile import ensure_fastdds_profile
     ensure_fastdds_profile()
     import rclpy
-    from rclpy.executors import (ExternalShutdownException, MultiThreadedExecutor,
-                                 SingleThreadedExecutor)
+    from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 
     argv = list(sys.argv if args is None else args)
     rclpy.init(args=argv)
@@ -177,8 +175,10 @@ def run_node(make_node: Callable, args: Sequence[str] | None = None,
             rclpy.logging.get_logger("sportscal").fatal(f"cannot start: {exc}")
             print(f"sportscal: error: cannot start: {exc}", file=sys.stderr, flush=True)
             return 1
-        executor = MultiThreadedExecutor(num_threads=2) if multithreaded \
-            else SingleThreadedExecutor()
+        # single-threaded on purpose: rclpy's MultiThreadedExecutor delivered 39 of 250
+        # 0.9 MB images at 25 Hz to a depth-1 best-effort subscription (the single-threaded
+        # one: 250 of 250)
+        executor = SingleThreadedExecutor()
         executor.add_node(node)
         executor.spin()
     except (KeyboardInterrupt, ExternalShutdownException):
