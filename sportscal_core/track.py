@@ -8,10 +8,12 @@ fast whip pan, a lost stretch), the same frame is relocalised by retrieval. Stat
 * ``relocalising``: found again by retrieval in this frame;
 * ``lost``: no trusted pose in this frame.
 
-The camera centre of a broadcast camera does not move during a match: once enough frames
-were tracked with high confidence, their median centre is fixed and only f, pan, tilt and
-roll are solved per frame (steadier); with a ``center_file`` it is stored per camera and a
-restart starts from it.
+The centre of a broadcast camera does not move during a match, and a programme cuts between
+a few such cameras. Once enough consecutive frames of one camera were tracked with high
+confidence, their median centre is fixed for that camera; from then on its frames, tracked or
+relocalised (a cut back to it), solve only f, pan, tilt and roll (steadier: the centre and
+pan trade off against each other when both are free). With a ``center_file`` the fixed
+centres are stored and a restart starts from them.
 """
 from __future__ import annotations
 
@@ -24,11 +26,14 @@ import numpy as np
 
 from .camera import PTZCamera
 from .pipeline import Calibrator, CameraEstimate
-from .refine import RefineConfig, observe, refine
+from .refine import Alignment, RefineConfig, observe, refine
 
 TRACKING = "tracking"
 RELOCALISING = "relocalising"
 LOST = "lost"
+SAME_COST = 0.01
+"""Robust-cost margin (of 1) within which a known camera's fixed centre explains a
+relocalised frame as well as a free centre does."""
 
 
 @dataclass(frozen=True)
@@ -39,12 +44,12 @@ class TrackerConfig:
         schedule=((1, 3, 1, True),), polish_iterations=1))
     """Refinement from the previous frame: the finest level only."""
     center_frames: int = 25
-    """High-confidence frames before the camera centre is fixed (0: never fix it)."""
+    """Consecutive high-confidence frames of one camera before its centre is fixed (0: never
+    fix centres)."""
     center_confidence: float = 0.8
     """Frames at least this confident feed the centre estimate."""
     same_camera_m: float = 5.0
-    """A pose whose centre is this far from the fixed centre is another camera (a cut): it
-    is tracked with its own centre."""
+    """A pose whose centre is within this distance of a fixed centre is that camera's."""
 
 
 class Tracker:
@@ -54,13 +59,21 @@ class Tracker:
                  center: np.ndarray | None = None, center_file: str | Path | None = None):
         self.calibrator, self.config = calibrator, config
         self.center_file = None if center_file is None else Path(center_file)
-        """JSON file the fixed centre is stored in once estimated, and read back at start."""
-        if center is None and self.center_file is not None and self.center_file.is_file():
-            center = load_center(self.center_file)
-        self.center = None if center is None else np.asarray(center, dtype=np.float64)
-        """Fixed camera centre (m, field frame), once estimated or given."""
+        """JSON file the fixed centres are stored in once estimated, and read back at start."""
+        self.centers: list[np.ndarray] = []
+        """Fixed camera centres (m, field frame), in the order they were fixed or given."""
+        if center is not None:
+            self.centers.append(np.asarray(center, dtype=np.float64))
+        elif self.center_file is not None and self.center_file.is_file():
+            self.centers = load_centers(self.center_file)
         self._previous: PTZCamera | None = None
-        self._centers: list[np.ndarray] = []
+        self._track_center: np.ndarray | None = None  # fixed centre of the tracked camera
+        self._pending: list[np.ndarray] = []  # centres of the current, not yet fixed camera
+
+    @property
+    def center(self) -> np.ndarray | None:
+        """The first fixed centre (the first camera that was tracked long enough)."""
+        return self.centers[0] if self.centers else None
 
     @property
     def state(self) -> str:
@@ -68,8 +81,16 @@ class Tracker:
         return TRACKING if self._previous is not None else LOST
 
     def reset(self) -> None:
-        """Forget the previous pose (e.g. on a known cut); the fixed centre is kept."""
-        self._previous = None
+        """Forget the previous pose (e.g. on a known cut); fixed centres are kept."""
+        self._previous = self._track_center = None
+        self._pending = []
+
+    def fixed_center(self, center: np.ndarray) -> np.ndarray | None:
+        """The fixed centre nearest to ``center`` (m), if one is within ``same_camera_m``."""
+        if not self.centers:
+            return None
+        d = np.linalg.norm(np.array(self.centers) - center, axis=1)
+        return self.centers[int(d.argmin())] if d.min() < self.config.same_camera_m else None
 
     def update(self, edges: np.ndarray) -> CameraEstimate:
         """Calibrate the next edge image of the stream."""
@@ -85,18 +106,16 @@ class Tracker:
         t1 = time.perf_counter()
         timing = {"observe": 1e3 * (t1 - t0)}
         if self._previous is not None:
-            fixed = self.center is not None and np.linalg.norm(
-                self._previous.center - self.center) < self.config.same_camera_m
-            start = replace(self._previous, center=self.center) if fixed else self._previous
-            cfg = replace(self.config.refine, free_center=not fixed)
-            a = refine(levels, cal.template, [start], cfg)
+            a = self._refine_from(levels, self._previous, self._track_center)
             t2 = time.perf_counter()
             est = cal.estimate(a, {**timing, "track": 1e3 * (t2 - t1),
                                    "total": 1e3 * (t2 - t0)}, TRACKING)
             if est.ok:
                 return self._accept(est)
             t1 = t2
+        self._pending = []  # a cut or a loss: the next frames may be another camera
         a, retrieve_ms = cal.relocalise(edges, levels)
+        a, self._track_center = self._identify(levels, a)
         t2 = time.perf_counter()
         timing.update(retrieve=retrieve_ms, refine=1e3 * (t2 - t1) - retrieve_ms,
                       total=1e3 * (t2 - t0))
@@ -106,32 +125,63 @@ class Tracker:
         self._previous = None
         return replace(est, state=LOST)
 
+    def _identify(self, levels, a: Alignment) -> tuple[Alignment, np.ndarray | None]:
+        """Which camera a relocalised alignment (centre free) shows: a known one when the
+        nearest fixed centre explains the edges as well (cost at most ``SAME_COST`` higher),
+        else a camera without a fixed centre. Cameras a few metres apart fit one frame
+        almost equally well, with pan and tilt off by a degree: the cost decides, not the
+        distance alone. Either way it is refined once more, as tracking would: the
+        relocalised camera is often not yet at the bottom of the flat centre-pan valley."""
+        free = self._refine_from(levels, a.camera, None)
+        free = free if free.cost <= a.cost else a
+        center = self.fixed_center(free.camera.center)
+        if center is not None:
+            fixed = self._refine_from(levels, free.camera, center)
+            if fixed.cost <= free.cost + SAME_COST:
+                return fixed, center
+        return free, None
+
+    def _refine_from(self, levels, camera: PTZCamera, center: np.ndarray | None) -> Alignment:
+        """Refine from ``camera`` on the finest level, with the centre fixed at ``center``
+        (None: free)."""
+        start = camera if center is None else replace(camera, center=center)
+        cfg = replace(self.config.refine, free_center=center is None)
+        return refine(levels, self.calibrator.template, [start], cfg)
+
     def _accept(self, est: CameraEstimate) -> CameraEstimate:
         self._previous = est.camera
-        if (self.center is None and self.config.center_frames > 0
-                and est.confidence >= self.config.center_confidence):
-            self._centers.append(est.camera.center)
-            if len(self._centers) >= self.config.center_frames:
-                self.center = np.median(np.array(self._centers), axis=0)
+        cfg = self.config
+        if (cfg.center_frames > 0 and est.confidence >= cfg.center_confidence
+                and self._track_center is None):
+            if self._pending and np.linalg.norm(np.median(self._pending, axis=0)
+                                                - est.camera.center) >= cfg.same_camera_m:
+                self._pending = []
+            self._pending.append(est.camera.center)
+            if len(self._pending) >= cfg.center_frames:
+                self._track_center = np.median(np.array(self._pending), axis=0)
+                self.centers.append(self._track_center)
+                self._pending = []
                 if self.center_file is not None:
-                    save_center(self.center_file, self.center, len(self._centers))
+                    save_centers(self.center_file, self.centers)
         return est
 
 
-def save_center(path: Path, center: np.ndarray, frames: int) -> None:
-    """Store a fixed camera centre (m, field frame) as JSON, atomically."""
+def save_centers(path: Path, centers: list[np.ndarray]) -> None:
+    """Store fixed camera centres (m, field frame) as JSON, atomically."""
     path.parent.mkdir(parents=True, exist_ok=True)
     tmp = path.with_suffix(path.suffix + ".tmp")
-    tmp.write_text(json.dumps({"center_m": [float(c) for c in center], "frames": frames}) + "\n")
+    doc = {"centers_m": [[float(v) for v in c] for c in centers]}
+    tmp.write_text(json.dumps(doc) + "\n")
     tmp.replace(path)
 
 
-def load_center(path: Path) -> np.ndarray:
-    """A camera centre stored by :func:`save_center`; ValueError naming the file if bad."""
+def load_centers(path: Path) -> list[np.ndarray]:
+    """Camera centres stored by :func:`save_centers`; ValueError naming the file if bad."""
     try:
-        c = np.asarray(json.loads(path.read_text())["center_m"], dtype=np.float64)
+        c = np.asarray(json.loads(path.read_text())["centers_m"], dtype=np.float64)
     except (OSError, ValueError, KeyError, TypeError) as exc:
         raise ValueError(f"cannot read camera centre file {path}: {exc}") from exc
-    if c.shape != (3,) or not np.all(np.isfinite(c)):
-        raise ValueError(f"camera centre file {path}: center_m must be 3 finite numbers")
-    return c
+    if c.ndim != 2 or c.shape[1] != 3 or not np.all(np.isfinite(c)):
+        raise ValueError(f"camera centre file {path}: centers_m must be a list of 3 finite "
+                         f"numbers each")
+    return list(c)

@@ -24,10 +24,10 @@ def calibrator():
     return Calibrator(db, db.load_feature(), TEMPLATE)
 
 
-def operator_camera(i: int, center=CENTER) -> PTZCamera:
+def operator_camera(i: int, center=CENTER, pan_deg: float = -15.0) -> PTZCamera:
     """A camera operator's smooth pan, tilt and zoom at 25 fps."""
     t = i / 25
-    return PTZCamera(2600 + 600 * np.sin(0.3 * t), np.radians(-15 + 20 * np.sin(0.4 * t)),
+    return PTZCamera(2600 + 600 * np.sin(0.3 * t), np.radians(pan_deg + 20 * np.sin(0.4 * t)),
                      np.radians(-11 + 1.5 * np.sin(0.7 * t)), center, SIZE)
 
 
@@ -107,3 +107,24 @@ def test_fixed_centre_is_stored_and_restored(calibrator, tmp_path):
     path.write_text("{broken")
     with pytest.raises(ValueError, match="cam1_center.json"):
         Tracker(calibrator, center_file=path)
+
+
+def test_cut_to_a_nearby_camera_keeps_its_own_centre(calibrator):
+    """Two cameras 4 m apart: after the first one's centre is fixed, a cut to the second is
+    not forced onto that centre (which fits such a frame almost as well, with pan and tilt
+    off), and a cut back uses the fixed centre again."""
+    other = CENTER + np.array([0.0, -3.6, -1.5])
+    tracker = Tracker(calibrator, TrackerConfig(center_frames=10))
+    for i in range(12):
+        tracker.update(edges_of(operator_camera(i)))
+    assert len(tracker.centers) == 1
+    for i in range(12, 20):
+        cam = operator_camera(i, other, pan_deg=15.0)
+        est = tracker.update(edges_of(cam))
+        assert est.ok and est.state == (RELOCALISING if i == 12 else TRACKING)
+        assert np.linalg.norm(est.camera.center - other) < 1.5
+        assert np.abs(np.degrees([est.camera.pan - cam.pan, est.camera.tilt - cam.tilt])).max() \
+            < 0.2
+    est = tracker.update(edges_of(operator_camera(20)))
+    assert est.state == RELOCALISING and est.ok
+    np.testing.assert_allclose(est.camera.center, tracker.centers[0])
