@@ -1,10 +1,12 @@
-"""Compiled inner loop of the refinement: robust residuals, cost and normal equations of a
-batch of homographies against one distance-pyramid level.
+"""Compiled inner loops of the refinement: robust residuals, cost and normal equations of
+homographies against one distance-pyramid level, and the Levenberg-Marquardt search over
+them.
 
 This is the one place sportscal compiles Python (numba): the same computation as a chain
-of numpy operations costs 0.4-1.3 ms per call, almost all of it per-operation overhead on
-arrays of a few thousand points, and the refinement makes ~40 such calls per frame. Here
-one call is tens of microseconds. The maths is :mod:`sportscal_core.refine`'s (see there):
+of numpy operations cost 0.4-1.3 ms per evaluation, almost all of it per-operation overhead
+on arrays of a few thousand points, and a frame needs ~50 evaluations plus the LM
+bookkeeping around each. Here an evaluation is tens of microseconds. The maths is
+:mod:`sportscal_core.refine`'s (see there):
 
 * forward residual: the observed truncated distance image sampled at the template points
   mapped by M (field metres -> level px, continuous pixel coordinates);
@@ -53,38 +55,47 @@ def _accumulate(jtj, jtr, j, weight, r):
 
 
 @nb.njit(cache=True, nogil=True)
+def _ptz_homography(p, center, cx, cy, scale, base_tilt, h):
+    """H (3, 3) into ``h`` of one PTZ camera: p log f (px), pan, tilt, roll (rad) [, centre
+    (m), used instead of ``center`` when present]; see :func:`ptz_homographies`."""
+    f = np.exp(p[0])
+    cp, sp = np.cos(p[1]), np.sin(p[1])
+    ct, st = np.cos(p[2]), np.sin(p[2])
+    cr, sr = np.cos(p[3]), np.sin(p[3])
+    cb, sb = np.cos(base_tilt), np.sin(base_tilt)
+    if p.shape[0] > 4:
+        c0, c1, c2 = p[4], p[5], p[6]
+    else:
+        c0, c1, c2 = center[0], center[1], center[2]
+    # A = rot_x(tilt) rot_y(pan) rot_z(roll); R = A rot_x(base_tilt); H = K R [e1 e2 -C]
+    a00, a01, a02 = cp * cr, cp * sr, -sp
+    a10, a11, a12 = st * sp * cr - ct * sr, st * sp * sr + ct * cr, st * cp
+    a20, a21, a22 = ct * sp * cr + st * sr, ct * sp * sr - st * cr, ct * cp
+    r00, r01, r02 = a00, a01 * cb - a02 * sb, a01 * sb + a02 * cb
+    r10, r11, r12 = a10, a11 * cb - a12 * sb, a11 * sb + a12 * cb
+    r20, r21, r22 = a20, a21 * cb - a22 * sb, a21 * sb + a22 * cb
+    t0 = -(r00 * c0 + r01 * c1 + r02 * c2)
+    t1 = -(r10 * c0 + r11 * c1 + r12 * c2)
+    t2 = -(r20 * c0 + r21 * c1 + r22 * c2)
+    h[2, 0], h[2, 1], h[2, 2] = r20, r21, t2
+    h[0, 0] = scale * (f * r00 + cx * r20)
+    h[0, 1] = scale * (f * r01 + cx * r21)
+    h[0, 2] = scale * (f * t0 + cx * t2)
+    h[1, 0] = scale * (f * r10 + cy * r20)
+    h[1, 1] = scale * (f * r11 + cy * r21)
+    h[1, 2] = scale * (f * t1 + cy * t2)
+
+
+@nb.njit(cache=True, nogil=True)
 def ptz_homographies(params, centers, cx, cy, scale, base_tilt):
     """H (B, 3, 3) of PTZ cameras, ``scale`` times in x and y (a pyramid level); params
     (B, >= 4) log f (px), pan, tilt, roll (rad) [, centre (m)], centers (B, 3) used when
     params has no centre columns; principal point (cx, cy) px. The compiled twin of
-    :func:`sportscal_core.camera.homographies` (test_refine checks they agree) for the
-    refinement's inner loop, which builds ~50 batches per frame."""
-    b = params.shape[0]
-    h = np.empty((b, 3, 3))
-    cb, sb = np.cos(base_tilt), np.sin(base_tilt)
-    for i in range(b):
-        f = np.exp(params[i, 0])
-        cp, sp = np.cos(params[i, 1]), np.sin(params[i, 1])
-        ct, st = np.cos(params[i, 2]), np.sin(params[i, 2])
-        cr, sr = np.cos(params[i, 3]), np.sin(params[i, 3])
-        if params.shape[1] > 4:
-            c0, c1, c2 = params[i, 4], params[i, 5], params[i, 6]
-        else:
-            c0, c1, c2 = centers[i, 0], centers[i, 1], centers[i, 2]
-        # A = rot_x(tilt) rot_y(pan) rot_z(roll); R = A rot_x(base_tilt)
-        a00, a01, a02 = cp * cr, cp * sr, -sp
-        a10, a11, a12 = st * sp * cr - ct * sr, st * sp * sr + ct * cr, st * cp
-        a20, a21, a22 = ct * sp * cr + st * sr, ct * sp * sr - st * cr, ct * cp
-        r = np.empty((3, 3))
-        r[0, 0], r[0, 1], r[0, 2] = a00, a01 * cb - a02 * sb, a01 * sb + a02 * cb
-        r[1, 0], r[1, 1], r[1, 2] = a10, a11 * cb - a12 * sb, a11 * sb + a12 * cb
-        r[2, 0], r[2, 1], r[2, 2] = a20, a21 * cb - a22 * sb, a21 * sb + a22 * cb
-        for row in range(3):
-            t = -(r[row, 0] * c0 + r[row, 1] * c1 + r[row, 2] * c2)
-            h[i, row, 0], h[i, row, 1], h[i, row, 2] = r[row, 0], r[row, 1], t
-        for col in range(3):
-            h[i, 0, col] = scale * (f * h[i, 0, col] + cx * h[i, 2, col])
-            h[i, 1, col] = scale * (f * h[i, 1, col] + cy * h[i, 2, col])
+    :func:`sportscal_core.camera.homographies` (test_refine checks they agree)."""
+    h = np.empty((params.shape[0], 3, 3))
+    for i in range(params.shape[0]):
+        _ptz_homography(params[i], centers[i] if centers.shape[0] else params[i, 4:7], cx, cy,
+                        scale, base_tilt, h[i])
     return h
 
 
@@ -130,120 +141,284 @@ def _inverse3(a, out):
 
 
 @nb.njit(cache=True, nogil=True)
-def align_batch(m, points, level_maps, edge_px, field_maps, to_map, truncation,
-                sigma2, backward_weight, n_reference, with_normal):
+def _align_one(mi, problem, n_ref, with_normal, vi, rf, rb, jtj, jtr):
+    """Robust cost and points in view of one homography M (3, 3) (see :func:`align_batch`);
+    fills rf (N,), rb (K,) and, ``with_normal``, jtj (9, 9), jtr (9) (vi: 3x3 scratch)."""
+    points, level_maps, edge_px, field_maps, to_map, t, s2, backward_weight = problem
+    n, k = points.shape[0], edge_px.shape[0]
+    h, w = level_maps.shape[0], level_maps.shape[1]
+    hm, wm = field_maps.shape[0], field_maps.shape[1]
+    rho_scale = (t * t + s2) / (t * t)
+    rf[:] = _OUTSIDE
+    rb[:] = t
+    jtj[:] = 0.0
+    jtr[:] = 0.0
+    if not _inverse3(mi, vi):
+        return 1.0, 0
+    jf = np.zeros(9)
+    jtj_f, jtr_f = np.zeros((9, 9)), np.zeros(9)
+    jtj_b, jtr_b = np.zeros((9, 9)), np.zeros(9)
+    rho_f = 0.0
+    count = 0
+    for p in range(n):
+        px, py, pw = points[p, 0], points[p, 1], points[p, 2]
+        qz = mi[2, 0] * px + mi[2, 1] * py + mi[2, 2] * pw
+        if qz <= 1e-12:
+            continue
+        iz = 1.0 / qz
+        u = (mi[0, 0] * px + mi[0, 1] * py + mi[0, 2] * pw) * iz
+        v = (mi[1, 0] * px + mi[1, 1] * py + mi[1, 2] * pw) * iz
+        if u < 0.5 or u > w - 0.5 or v < 0.5 or v > h - 0.5:
+            continue
+        d, gx, gy = _bilinear(level_maps, u - 0.5, v - 0.5)
+        count += 1
+        rf[p] = d
+        rho_f += d * d / (d * d + s2) * rho_scale
+        if with_normal and d < t:
+            c0, c1 = gx * iz, gy * iz
+            c2 = -(gx * u + gy * v) * iz
+            jf[0], jf[1], jf[2] = c0 * px, c0 * py, c0 * pw
+            jf[3], jf[4], jf[5] = c1 * px, c1 * py, c1 * pw
+            jf[6], jf[7], jf[8] = c2 * px, c2 * py, c2 * pw
+            _accumulate(jtj_f, jtr_f, jf, s2 / (d * d + s2) ** 2, d)
+    n_ref = count if n_ref < 0 else max(n_ref, count)
+    f = (rho_f + n_ref - count) / max(n_ref, 1) if count >= 8 else 1.0
+    rho_b = 0.0
+    for e in range(k):
+        ex, ey, ew = edge_px[e, 0], edge_px[e, 1], edge_px[e, 2]
+        yz = vi[2, 0] * ex + vi[2, 1] * ey + vi[2, 2] * ew
+        r = t
+        if yz > 1e-12:
+            y0 = (vi[0, 0] * ex + vi[0, 1] * ey + vi[0, 2] * ew) / yz
+            y1 = (vi[1, 0] * ex + vi[1, 1] * ey + vi[1, 2] * ew) / yz
+            mx = y0 * to_map[0] + to_map[1]
+            my = y1 * to_map[0] + to_map[2]
+            if mx >= 0.0 and mx < wm - 1 and my >= 0.0 and my < hm - 1:
+                dist, g0, g1 = _bilinear(field_maps, mx, my)
+                # d pixel / d field (2x2) at this point, and the image distance
+                # field distance / |J^-T grad|; isotropic where the gradient is undefined
+                qz = mi[2, 0] * y0 + mi[2, 1] * y1 + mi[2, 2]
+                izb = 1.0 / qz
+                ub = (mi[0, 0] * y0 + mi[0, 1] * y1 + mi[0, 2]) * izb
+                vb = (mi[1, 0] * y0 + mi[1, 1] * y1 + mi[1, 2]) * izb
+                j00 = (mi[0, 0] - ub * mi[2, 0]) * izb
+                j01 = (mi[0, 1] - ub * mi[2, 1]) * izb
+                j10 = (mi[1, 0] - vb * mi[2, 0]) * izb
+                j11 = (mi[1, 1] - vb * mi[2, 1]) * izb
+                det_j = abs(j00 * j11 - j01 * j10)
+                g_norm = np.sqrt(g0 * g0 + g1 * g1)
+                scale = np.sqrt(det_j)
+                if g_norm > 0.3:
+                    n0, n1 = g0 / g_norm, g1 / g_norm
+                    a0 = j11 * n0 - j10 * n1
+                    a1 = j00 * n1 - j01 * n0
+                    norm = np.sqrt(a0 * a0 + a1 * a1)
+                    scale = det_j / norm if norm > 0.0 else np.inf
+                r = dist * scale
+                if not np.isfinite(r) or r > t:
+                    r = t
+                if with_normal and r < t:
+                    # d r / d M_ij = -scale (g' M^-1)_i y_j, g' = (g0, g1, -g.y)
+                    g2 = -(g0 * y0 + g1 * y1)
+                    for a in range(3):
+                        cb = -scale * (g0 * vi[0, a] + g1 * vi[1, a] + g2 * vi[2, a])
+                        jf[3 * a], jf[3 * a + 1], jf[3 * a + 2] = cb * y0, cb * y1, cb
+                    _accumulate(jtj_b, jtr_b, jf, s2 / (r * r + s2) ** 2, r)
+        rb[e] = r
+        rho_b += r * r / (r * r + s2) * rho_scale
+    b_cost = rho_b / k if k > 0 else 1.0
+    if with_normal:
+        wf, wb = 1.0 / max(count, 1), backward_weight / max(k, 1)
+        for a in range(9):
+            jtr[a] = wf * jtr_f[a] + wb * jtr_b[a]
+            for b in range(a, 9):
+                jtj[a, b] = jtj[b, a] = wf * jtj_f[a, b] + wb * jtj_b[a, b]
+    return (f + backward_weight * b_cost) / (1.0 + backward_weight), count
+
+
+@nb.njit(cache=True, nogil=True)
+def align_batch(m, problem, n_reference, with_normal):
     """Residuals, cost and (optionally) normal equations of homographies M (B, 3, 3); a
     singular or non-finite M explains nothing (cost 1, zero normal equations).
 
-    points (N, 3) homogeneous template points (m); level_maps (h, w, 3) observed truncated
-    distance (level px) and its gradient; edge_px (K, 3) homogeneous observed edge pixel
-    centres (level px); field_maps (hm, wm, 3) template distance (m) and gradient; to_map
-    (3,) scale, x offset, y offset of field metres -> field-map pixels; n_reference (B,)
-    points in view at the start of the LM run (< 0: use the current count).
+    ``problem`` = (points, level_maps, edge_px, field_maps, to_map, truncation, sigma2,
+    backward_weight): points (N, 3) homogeneous template points (m); level_maps (h, w, 3)
+    observed truncated distance (level px) and its gradient; edge_px (K, 3) homogeneous
+    observed edge pixel centres (level px); field_maps (hm, wm, 3) template distance (m)
+    and gradient; to_map (3,) scale, x offset, y offset of field metres -> field-map
+    pixels; truncation (level px); sigma2 the Geman-McClure scale (px^2); the backward
+    term's weight. n_reference (B,) points in view at the start of an LM run (< 0: use the
+    current count).
 
     Returns cost (B,) in [0, 1], n_in (B,) points in view, rf (B, N) forward residuals
     (inf outside the view), rb (B, K) backward residuals, and J^T W J (B, 9, 9), J^T W r
     (B, 9) with respect to vec(M) (zeros unless ``with_normal``).
     """
-    nb_, n, k = m.shape[0], points.shape[0], edge_px.shape[0]
-    h, w = level_maps.shape[0], level_maps.shape[1]
-    hm, wm = field_maps.shape[0], field_maps.shape[1]
-    t, s2 = truncation, sigma2
-    rho_scale = (t * t + s2) / (t * t)
+    nb_, n, k = m.shape[0], problem[0].shape[0], problem[2].shape[0]
     cost = np.ones(nb_)
     n_in = np.zeros(nb_, np.int64)
-    rf = np.full((nb_, n), _OUTSIDE)
-    rb = np.full((nb_, k), t)
-    jtj = np.zeros((nb_, 9, 9))
-    jtr = np.zeros((nb_, 9))
-    jf = np.zeros(9)
-    jtj_f, jtr_f = np.zeros((9, 9)), np.zeros(9)
-    jtj_b, jtr_b = np.zeros((9, 9)), np.zeros(9)
-    vi = np.zeros((3, 3))
+    rf = np.empty((nb_, n))
+    rb = np.empty((nb_, k))
+    jtj = np.empty((nb_, 9, 9))
+    jtr = np.empty((nb_, 9))
+    vi = np.empty((3, 3))
     for i in range(nb_):
-        mi = m[i]
-        if not _inverse3(mi, vi):
-            continue
-        jtj_f[:] = 0.0
-        jtr_f[:] = 0.0
-        jtj_b[:] = 0.0
-        jtr_b[:] = 0.0
-        rho_f = 0.0
-        count = 0
-        for p in range(n):
-            px, py, pw = points[p, 0], points[p, 1], points[p, 2]
-            qz = mi[2, 0] * px + mi[2, 1] * py + mi[2, 2] * pw
-            if qz <= 1e-12:
-                continue
-            iz = 1.0 / qz
-            u = (mi[0, 0] * px + mi[0, 1] * py + mi[0, 2] * pw) * iz
-            v = (mi[1, 0] * px + mi[1, 1] * py + mi[1, 2] * pw) * iz
-            if u < 0.5 or u > w - 0.5 or v < 0.5 or v > h - 0.5:
-                continue
-            d, gx, gy = _bilinear(level_maps, u - 0.5, v - 0.5)
-            count += 1
-            rf[i, p] = d
-            rho_f += d * d / (d * d + s2) * rho_scale
-            if with_normal and d < t:
-                c0, c1 = gx * iz, gy * iz
-                c2 = -(gx * u + gy * v) * iz
-                jf[0], jf[1], jf[2] = c0 * px, c0 * py, c0 * pw
-                jf[3], jf[4], jf[5] = c1 * px, c1 * py, c1 * pw
-                jf[6], jf[7], jf[8] = c2 * px, c2 * py, c2 * pw
-                _accumulate(jtj_f, jtr_f, jf, s2 / (d * d + s2) ** 2, d)
-        n_in[i] = count
-        n_ref = count if n_reference[i] < 0 else max(n_reference[i], count)
-        f = (rho_f + n_ref - count) / max(n_ref, 1) if count >= 8 else 1.0
-        rho_b = 0.0
-        wb = backward_weight / max(k, 1)
-        for e in range(k):
-            ex, ey, ew = edge_px[e, 0], edge_px[e, 1], edge_px[e, 2]
-            yz = vi[2, 0] * ex + vi[2, 1] * ey + vi[2, 2] * ew
-            r = t
-            if yz > 1e-12:
-                y0 = (vi[0, 0] * ex + vi[0, 1] * ey + vi[0, 2] * ew) / yz
-                y1 = (vi[1, 0] * ex + vi[1, 1] * ey + vi[1, 2] * ew) / yz
-                mx = y0 * to_map[0] + to_map[1]
-                my = y1 * to_map[0] + to_map[2]
-                if mx >= 0.0 and mx < wm - 1 and my >= 0.0 and my < hm - 1:
-                    dist, g0, g1 = _bilinear(field_maps, mx, my)
-                    # d pixel / d field (2x2) at this point, and the image distance
-                    # field distance / |J^-T grad|; isotropic where the gradient is undefined
-                    qz = mi[2, 0] * y0 + mi[2, 1] * y1 + mi[2, 2]
-                    izb = 1.0 / qz
-                    ub = (mi[0, 0] * y0 + mi[0, 1] * y1 + mi[0, 2]) * izb
-                    vb = (mi[1, 0] * y0 + mi[1, 1] * y1 + mi[1, 2]) * izb
-                    j00 = (mi[0, 0] - ub * mi[2, 0]) * izb
-                    j01 = (mi[0, 1] - ub * mi[2, 1]) * izb
-                    j10 = (mi[1, 0] - vb * mi[2, 0]) * izb
-                    j11 = (mi[1, 1] - vb * mi[2, 1]) * izb
-                    det_j = abs(j00 * j11 - j01 * j10)
-                    g_norm = np.sqrt(g0 * g0 + g1 * g1)
-                    scale = np.sqrt(det_j)
-                    if g_norm > 0.3:
-                        n0, n1 = g0 / g_norm, g1 / g_norm
-                        a0 = j11 * n0 - j10 * n1
-                        a1 = j00 * n1 - j01 * n0
-                        norm = np.sqrt(a0 * a0 + a1 * a1)
-                        scale = det_j / norm if norm > 0.0 else np.inf
-                    r = dist * scale
-                    if not np.isfinite(r) or r > t:
-                        r = t
-                    if with_normal and r < t:
-                        # d r / d M_ij = -scale (g' M^-1)_i y_j, g' = (g0, g1, -g.y)
-                        g2 = -(g0 * y0 + g1 * y1)
-                        for a in range(3):
-                            cb = -scale * (g0 * vi[0, a] + g1 * vi[1, a] + g2 * vi[2, a])
-                            jf[3 * a], jf[3 * a + 1], jf[3 * a + 2] = cb * y0, cb * y1, cb
-                        _accumulate(jtj_b, jtr_b, jf, s2 / (r * r + s2) ** 2, r)
-            rb[i, e] = r
-            rho_b += r * r / (r * r + s2) * rho_scale
-        b_cost = rho_b / k if k > 0 else 1.0
-        cost[i] = (f + backward_weight * b_cost) / (1.0 + backward_weight)
-        if with_normal:
-            wf = 1.0 / max(count, 1)
-            for a in range(9):
-                jtr[i, a] = wf * jtr_f[a] + wb * jtr_b[a]
-                for b in range(a, 9):
-                    jtj[i, a, b] = jtj[i, b, a] = wf * jtj_f[a, b] + wb * jtj_b[a, b]
+        cost[i], n_in[i] = _align_one(m[i], problem, n_reference[i], with_normal, vi, rf[i],
+                                      rb[i], jtj[i], jtr[i])
     return cost, n_in, rf, rb, jtj, jtr
+
+
+CAMERA, HOMOGRAPHY = 0, 1
+"""Parametrisations of :func:`lm_batch`."""
+CAMERA_STEPS = np.array([1e-6, 1e-7, 1e-7, 1e-7, 1e-5, 1e-5, 1e-5])
+"""Central-difference steps of log f, pan, tilt, roll (rad) and the centre (m)."""
+
+
+@nb.njit(cache=True, nogil=True)
+def _model(kind, p, center, m0, camera, out):
+    """M (3, 3) into ``out`` of parameters p: a PTZ camera (``camera`` = cx, cy, scale,
+    base tilt) or M0 (I + A(p)) with the 8 free entries of A."""
+    if kind == CAMERA:
+        _ptz_homography(p, center, camera[0], camera[1], camera[2], camera[3], out)
+        return
+    for i in range(3):
+        for j in range(3):
+            acc = m0[i, j]
+            for k in range(3):
+                if 3 * k + j < 8:
+                    acc += m0[i, k] * p[3 * k + j]
+            out[i, j] = acc
+
+
+@nb.njit(cache=True, nogil=True)
+def _model_jacobian(kind, p, center, m0, camera, out):
+    """dvec(M)/dp (9, P) into ``out`` (central differences for the camera; exact for the
+    homography, where it is constant)."""
+    npar = p.shape[0]
+    if kind == HOMOGRAPHY:
+        out[:] = 0.0
+        for q in range(npar):  # dM / dA_kj = M0[:, k] e_j^T
+            k, j = q // 3, q % 3
+            for i in range(3):
+                out[3 * i + j, q] = m0[i, k]
+        return
+    hp, hm = np.empty((3, 3)), np.empty((3, 3))
+    probe = p.copy()
+    for q in range(npar):
+        step = CAMERA_STEPS[q]
+        probe[q] = p[q] + step
+        _model(kind, probe, center, m0, camera, hp)
+        probe[q] = p[q] - step
+        _model(kind, probe, center, m0, camera, hm)
+        probe[q] = p[q]
+        for e in range(9):
+            out[e, q] = (hp[e // 3, e % 3] - hm[e // 3, e % 3]) / (2.0 * step)
+
+
+@nb.njit(cache=True, nogil=True)
+def _solve_spd(a, b, x):
+    """Solve a x = b for a small symmetric positive definite a (Cholesky); False if a is
+    not positive definite."""
+    n = a.shape[0]
+    lo = np.zeros((n, n))
+    for i in range(n):
+        for j in range(i + 1):
+            acc = a[i, j]
+            for k in range(j):
+                acc -= lo[i, k] * lo[j, k]
+            if i == j:
+                if not acc > 0.0:
+                    return False
+                lo[i, i] = np.sqrt(acc)
+            else:
+                lo[i, j] = acc / lo[j, j]
+    for i in range(n):
+        acc = b[i]
+        for k in range(i):
+            acc -= lo[i, k] * x[k]
+        x[i] = acc / lo[i, i]
+    for i in range(n - 1, -1, -1):
+        acc = x[i]
+        for k in range(i + 1, n):
+            acc -= lo[k, i] * x[k]
+        x[i] = acc / lo[i, i]
+    return True
+
+
+@nb.njit(cache=True, nogil=True)
+def lm_batch(kind, params, centers, m0, camera, problem, iterations):
+    """Levenberg-Marquardt on the robust cost for each of B starts independently.
+
+    kind: CAMERA (params (B, 4 or 7) log f, pan, tilt, roll [, centre]; centers (B, 3) when
+    the centre is not a parameter; camera = (cx, cy, level scale, base tilt)) or HOMOGRAPHY
+    (params (B, 8) of M0 (I + A); m0 (B, 3, 3)). A step is accepted only if the cost
+    drops; the damping grows x8 on a rejected step (at most 4 tries per iteration) and
+    shrinks x0.3 on an accepted one; a run ends after ``iterations`` or when an iteration
+    gains less than 0.1 % of the cost. Points in view at the start are the reference: a
+    step that moves the view off the markings does not look cheaper.
+
+    Returns (params (B, P), cost (B,)).
+    """
+    nb_, npar = params.shape
+    n, k = problem[0].shape[0], problem[2].shape[0]
+    out = params.copy()
+    cost = np.ones(nb_)
+    rf, rb = np.empty(n), np.empty(k)
+    jtj, jtr = np.empty((9, 9)), np.empty(9)
+    vi, m, mt = np.empty((3, 3)), np.empty((3, 3)), np.empty((3, 3))
+    d = np.empty((9, npar))
+    a, g = np.empty((npar, npar)), np.empty(npar)
+    damped, delta, trial = np.empty((npar, npar)), np.empty(npar), np.empty(npar)
+    for b in range(nb_):
+        p = out[b]
+        center = centers[b] if centers.shape[0] else p[:3]
+        start = m0[b] if m0.shape[0] else m
+        _model(kind, p, center, start, camera, m)
+        c, n_ref = _align_one(m, problem, -1, iterations > 0, vi, rf, rb, jtj, jtr)
+        cost[b] = c
+        if not c < 1.0:
+            continue
+        mu = 1e-3
+        for it in range(iterations):
+            if it:
+                _align_one(m, problem, n_ref, True, vi, rf, rb, jtj, jtr)
+            _model_jacobian(kind, p, center, start, camera, d)
+            # normal equations in the parameters: D^T (J^T W J) D, D^T J^T W r
+            for i in range(npar):
+                acc = 0.0
+                for e in range(9):
+                    acc += d[e, i] * jtr[e]
+                g[i] = -acc
+                for j in range(i, npar):
+                    acc = 0.0
+                    for e in range(9):
+                        de = 0.0
+                        for f in range(9):
+                            de += jtj[e, f] * d[f, j]
+                        acc += d[e, i] * de
+                    a[i, j] = a[j, i] = acc
+            gain = 0.0
+            for _ in range(4):
+                for i in range(npar):
+                    for j in range(npar):
+                        damped[i, j] = a[i, j]
+                    damped[i, i] += mu * (a[i, i] + 1e-12)
+                if not _solve_spd(damped, g, delta):
+                    mu *= 8.0
+                    continue
+                for i in range(npar):
+                    trial[i] = p[i] + delta[i]
+                _model(kind, trial, center, start, camera, mt)
+                ct, _ = _align_one(mt, problem, n_ref, False, vi, rf, rb, jtj, jtr)
+                if ct < c:
+                    gain = c - ct
+                    p[:] = trial
+                    m[:] = mt
+                    c = ct
+                    mu = max(mu * 0.3, 1e-7)
+                    break
+                mu *= 8.0
+            cost[b] = c
+            if not gain > 1e-3 * c:
+                break
+    return out, cost

@@ -8,7 +8,6 @@ observed edge (precision) and of observed edge pixels on the model (recall).
 from __future__ import annotations
 
 import time
-from collections.abc import Sequence
 from dataclasses import dataclass, field, replace
 
 import numpy as np
@@ -19,7 +18,7 @@ from .detect import MarkingDetector
 from .engine import render_edges
 from .features import EdgeFeature
 from .fields import FieldTemplate
-from .refine import Alignment, DistanceLevel, RefineConfig, observe, refine
+from .refine import Alignment, DistancePyramid, RefineConfig, observe, refine
 
 MIN_EDGE_PIXELS = 200
 """An edge image with fewer lit pixels (at 1280x720, scaled with the area) has no field."""
@@ -125,11 +124,13 @@ class Calibrator:
         return CameraEstimate(ok, reason, conf, a.homography, a.camera, a.precision, a.recall,
                               timing, state)
 
-    def relocalise(self, edges: np.ndarray, levels: Sequence[DistanceLevel]
+    def relocalise(self, edges: np.ndarray, levels: DistancePyramid
                    ) -> tuple[Alignment, float]:
-        """Retrieve candidates and refine them; returns the alignment and retrieval ms."""
+        """Retrieve candidates and refine them; returns the alignment and retrieval ms. The
+        feature sees the pyramid's copy of the edges at its input size (resized once)."""
         t0 = time.perf_counter()
-        cams = self.candidates(edges, (edges.shape[1], edges.shape[0]))
+        cams = self.candidates(levels.resized(self.feature.input_size),
+                               (edges.shape[1], edges.shape[0]))
         t1 = time.perf_counter()
         return refine(levels, self.template, cams, self.config.refine), 1e3 * (t1 - t0)
 

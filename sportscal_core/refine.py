@@ -16,11 +16,12 @@ Truncation makes both terms ignore what the other image lacks (occluded or faded
 players, ad boards): past the truncation a residual is constant and has no gradient. A step
 is accepted only if the full robust cost drops.
 
-Everything is batched over B candidate cameras (numpy arrays with a leading B axis), so the
-coarse level refines every retrieved candidate at once; the best few continue to finer levels.
-Two parametrisations share the residuals: the PTZ camera (log f, pan, tilt, roll, and from
-the second level the centre; H stays physical) and, for a final polish at the finest level,
-a free 8-parameter compositional homography update. Homographies are H_field_to_image of the
+Every retrieved candidate is refined on the coarse level, the best few (ranked on the finest
+level) continue to finer levels. The residuals, their normal equations and the LM search run
+compiled (:mod:`sportscal_core.alignment_kernel`); this module sets up the levels, the
+template model and the schedule. Two parametrisations share the residuals: the PTZ camera
+(log f, pan, tilt, roll, and in the stages that free it the centre; H stays physical) and,
+for a final polish at the finest level, a free 8-parameter compositional homography update. Homographies are H_field_to_image of the
 full-resolution frame in continuous pixel coordinates (pixel i covers [i, i+1), as the
 metrics and the principal point w/2 assume); each level works on a resized copy and scales H
 accordingly.
@@ -34,7 +35,8 @@ from functools import lru_cache
 import cv2
 import numpy as np
 
-from .alignment_kernel import align_batch, points_near_view, ptz_homographies
+from .alignment_kernel import (CAMERA, HOMOGRAPHY, align_batch, lm_batch,
+                               points_near_view, ptz_homographies)
 from .camera import PTZCamera
 from .engine import truncated_distance
 from .fields import FieldTemplate
@@ -116,6 +118,7 @@ class DistancePyramid(Sequence[DistanceLevel]):
                              f"{edges.shape}")
         self.edges, self.config = edges, config
         self._levels: list[DistanceLevel | None] = [None] * len(config.level_widths)
+        self._resized: dict[tuple[int, int], np.ndarray] = {}
 
     def __len__(self) -> int:
         return len(self._levels)
@@ -127,17 +130,29 @@ class DistancePyramid(Sequence[DistanceLevel]):
         return self._levels[index]
 
     def computed(self) -> "DistancePyramid":
-        """This pyramid with every level computed now (for per-stage timing)."""
-        for i in range(len(self)):
+        """This pyramid with every level computed now, finest first (for per-stage timing;
+        coarser levels are then resized from finer ones)."""
+        for i in reversed(range(len(self))):
             self[i]
         return self
+
+    def resized(self, size: tuple[int, int]) -> np.ndarray:
+        """The edge image resized to ``size`` (w, h) with INTER_AREA, cached; made from an
+        already resized copy twice as large when there is one (area averaging composes)."""
+        size = (int(size[0]), int(size[1]))
+        if size == (self.edges.shape[1], self.edges.shape[0]):
+            return self.edges
+        if size not in self._resized:
+            src = self._resized.get((2 * size[0], 2 * size[1]), self.edges)
+            self._resized[size] = cv2.resize(src, size, interpolation=cv2.INTER_AREA)
+        return self._resized[size]
 
     def _compute(self, index: int) -> DistanceLevel:
         cfg, edges = self.config, self.edges
         h, w = edges.shape
         lw = min(cfg.level_widths[index], w)
         lh = max(1, round(h * lw / w))
-        small = edges if lw == w else cv2.resize(edges, (lw, lh), interpolation=cv2.INTER_AREA)
+        small = self.resized((lw, lh))
         binary = (small >= 48).astype(np.uint8) * 255
         trunc = cfg.truncation_px[index] * lw / 1280.0
         dist = truncated_distance(binary, trunc)
@@ -188,19 +203,15 @@ def template_model(template: FieldTemplate, spacing_m: float = POINT_SPACING_M) 
 
 
 class _LevelProblem:
-    """Batched robust residuals at one pyramid level for level homographies M (B, 3, 3)
-    (field metres -> level px), with normal equations w.r.t. vec(M) (compiled kernel)."""
+    """The robust alignment problem at one pyramid level for level homographies M
+    (field metres -> level px), evaluated and searched by the compiled kernels."""
 
     def __init__(self, level: DistanceLevel, model: TemplateModel, config: RefineConfig,
                  index: int):
         self.level, self.model, self.config = level, model, config
-        self.sigma2 = (level.truncation / 3.0) ** 2
         self.max_points = config.max_model_points[index]
         self.points, self.owner = model.points, model.owner
         self.spacing_m = POINT_SPACING_M
-        self.to_map = np.array([model.to_map[0, 0], model.to_map[0, 2], model.to_map[1, 2]])
-        self.n_reference: np.ndarray | None = None
-        """(B,) model points in view at the start; fewer in view later count as unaligned."""
 
     def restrict_to_view(self, m: np.ndarray, margin: float = 0.25) -> None:
         """Drop marking points far outside the view of every start M (B, 3, 3): at most a
@@ -214,17 +225,29 @@ class _LevelProblem:
         self.owner = self.owner[keep]
         self.spacing_m = stride * POINT_SPACING_M
 
-    def align(self, m: np.ndarray, idx: np.ndarray | None = None,
-              with_normal: bool = False) -> "_Residuals":
-        """Residuals, cost and (``with_normal``) normal equations of M (b, 3, 3), the
-        candidates ``idx`` (default: all) of the batch."""
-        n_ref = np.full(len(m), -1, np.int64) if self.n_reference is None else \
-            self.n_reference if idx is None else self.n_reference[idx]
-        out = align_batch(np.ascontiguousarray(m, dtype=np.float64), self.points,
-                          self.level.maps, self.level.edge_px, self.model.maps, self.to_map,
-                          float(self.level.truncation), float(self.sigma2),
-                          float(self.config.backward_weight), n_ref, with_normal)
-        return _Residuals(*out)
+    @property
+    def problem(self) -> tuple:
+        """The kernels' view of this level (see :func:`align_batch`)."""
+        lv, md = self.level, self.model
+        return (self.points, lv.maps, lv.edge_px, md.maps,
+                np.array([md.to_map[0, 0], md.to_map[0, 2], md.to_map[1, 2]]),
+                float(lv.truncation), float((lv.truncation / 3.0) ** 2),
+                float(self.config.backward_weight))
+
+    def align(self, m: np.ndarray) -> "_Residuals":
+        """Residuals and cost of M (B, 3, 3)."""
+        out = align_batch(np.ascontiguousarray(m, dtype=np.float64), self.problem,
+                          np.full(len(m), -1, np.int64), False)
+        return _Residuals(*out[:4])
+
+    def search(self, kind: int, params: np.ndarray, iterations: int,
+               centers: np.ndarray = np.zeros((0, 3)), m0: np.ndarray = np.zeros((0, 3, 3)),
+               camera: tuple = (0.0, 0.0, 1.0, 0.0)) -> tuple[np.ndarray, np.ndarray]:
+        """Levenberg-Marquardt from each start (see :func:`lm_batch`): (params, cost)."""
+        return lm_batch(kind, np.array(params, dtype=np.float64),
+                        np.ascontiguousarray(centers, dtype=np.float64),
+                        np.ascontiguousarray(m0, dtype=np.float64),
+                        np.array(camera, dtype=np.float64), self.problem, iterations)
 
     def quality(self, res: "_Residuals", min_length_m: float = 3.0) -> tuple[np.ndarray, ...]:
         """(precision, recall, visible points, markings structure) per candidate; structure
@@ -249,119 +272,22 @@ class _Residuals:
     n_in: np.ndarray  # (B,) template points in view
     rf: np.ndarray    # (B, N) forward residuals, inf outside the view
     rb: np.ndarray    # (B, K) backward residuals
-    jtj: np.ndarray   # (B, 9, 9) J^T W J w.r.t. vec(M)
-    jtr: np.ndarray   # (B, 9) J^T W r
 
 
-def _lm(prob: _LevelProblem, params: np.ndarray, to_m, dm_dp, iterations: int):
-    """Batched Levenberg-Marquardt: params (B, P); M = to_m(params[idx], idx) (b, 3, 3) and
-    its Jacobian dm_dp(params[idx], idx) (b, 9, P) for candidates idx. Each step evaluates
-    only the candidates still searching. Returns (params, cost (B,))."""
-    params = np.array(params, dtype=np.float64)
-    everyone = np.arange(len(params))
-    prob.n_reference = None
-    res = prob.align(to_m(params, everyone), with_normal=iterations > 0)
-    prob.n_reference = res.n_in
-    cost = res.cost.copy()
-    mu = np.full(len(params), 1e-3)
-    active = np.flatnonzero(np.isfinite(cost) & (cost < 1.0))
-    eye = np.eye(params.shape[1])
-    jtj_m, jtr_m = res.jtj[active], res.jtr[active]
-    for it in range(iterations):
-        if not len(active):
-            break
-        if it:
-            res = prob.align(to_m(params[active], active), active, with_normal=True)
-            jtj_m, jtr_m = res.jtj, res.jtr
-        d = dm_dp(params[active], active)
-        dt = d.transpose(0, 2, 1)
-        jtj = dt @ jtj_m @ d
-        jtr = (dt @ jtr_m[..., None])[..., 0]
-        diag = np.einsum("bii->bi", jtj)[:, :, None] * eye + 1e-12 * eye
-        pending = np.arange(len(active))  # positions in ``active`` without a better step yet
-        gain = np.zeros(len(active))
-        for _ in range(4):
-            idx = active[pending]
-            try:
-                delta = np.linalg.solve(jtj[pending] + mu[idx, None, None] * diag[pending],
-                                        -jtr[pending, :, None])[..., 0]
-            except np.linalg.LinAlgError:
-                break
-            finite = np.isfinite(delta).all(1)
-            trial = params[idx] + np.where(finite[:, None], delta, 0.0)
-            cost_t = prob.align(to_m(trial, idx), idx).cost
-            better = finite & (cost_t < cost[idx])
-            gain[pending[better]] = cost[idx[better]] - cost_t[better]
-            params[idx[better]] = trial[better]
-            cost[idx[better]] = cost_t[better]
-            mu[idx] = np.where(better, np.maximum(mu[idx] * 0.3, 1e-7), mu[idx] * 8)
-            pending = pending[~better]
-            if not len(pending):
-                break
-        active = active[gain > 1e-3 * cost[active]]
-    return params, cost
-
-
-_CAMERA_STEPS = np.array([1e-6, 1e-7, 1e-7, 1e-7, 1e-5, 1e-5, 1e-5])
-
-
-def _camera_arrays(cams: list[PTZCamera], free_center: bool) -> np.ndarray:
-    """(B, 4 or 7) parameters log f, pan, tilt, roll [, cx, cy, cz]."""
-    p = [[np.log(c.focal_length), c.pan, c.tilt, c.roll] + (list(c.center) if free_center else [])
-         for c in cams]
-    return np.array(p, dtype=np.float64)
-
-
-def _camera_fns(centers: np.ndarray, image_size, base_tilt: float, scale: float):
-    """M(p, idx) (b, 3, 3) and dvec(M)/dp (b, 9, P) of camera parameters p (b, P) of the
-    candidates idx at one level; ``centers`` (B, 3) is used when p has no centre columns."""
-    cx, cy = image_size[0] / 2.0, image_size[1] / 2.0
-
-    def to_m(p: np.ndarray, idx: np.ndarray) -> np.ndarray:
-        return ptz_homographies(p, centers[idx], cx, cy, scale, base_tilt)
-
-    def dm_dp(p: np.ndarray, idx: np.ndarray) -> np.ndarray:
-        b, n = p.shape
-        steps = _CAMERA_STEPS[:n]
-        probe = np.concatenate([p[:, None, :] + np.diag(steps), p[:, None, :] - np.diag(steps)],
-                               axis=1).reshape(-1, n)
-        hp = ptz_homographies(probe, np.repeat(centers[idx], 2 * n, axis=0), cx, cy, scale,
-                              base_tilt).reshape(b, 2 * n, 9)
-        return ((hp[:, :n] - hp[:, n:]) / (2 * steps[None, :, None])).transpose(0, 2, 1)
-
-    return to_m, dm_dp
-
-
-def _homography_fns(m0: np.ndarray):
-    """M(d, idx) = M0[idx] (I + A(d)) with 8 free entries (batched), and its constant
-    Jacobian."""
-    basis = np.zeros((8, 9))
-    basis[np.arange(8), np.arange(8)] = 1.0
-    jac = np.einsum("bij,kjl->bkil", m0, basis.reshape(8, 3, 3)).reshape(len(m0), 8, 9)
-    jac = jac.transpose(0, 2, 1)
-
-    def to_m(d: np.ndarray, idx: np.ndarray) -> np.ndarray:
-        a = np.concatenate([d, np.zeros((len(d), 1))], axis=1).reshape(-1, 3, 3)
-        return m0[idx] @ (np.eye(3) + a)
-
-    return to_m, lambda d, idx: jac[idx]
-
-
-def refine_level(levels: Sequence[DistanceLevel], template: FieldTemplate,
-                 cams: list[PTZCamera], index: int, iterations: int, config: RefineConfig = RefineConfig(),
-                 free_center: bool = True) -> tuple[list[PTZCamera], np.ndarray]:
-    """Refine cameras (all at once) at pyramid level ``index``; returns them and their costs."""
+def _refine_stage(levels: Sequence[DistanceLevel], model: TemplateModel, params: np.ndarray,
+                  frame: tuple, index: int, iterations: int, config: RefineConfig,
+                  free_center: bool) -> tuple[np.ndarray, np.ndarray]:
+    """Refine cameras (B, 7: log f px, pan, tilt, roll rad, centre m; full-res ``frame`` =
+    (width, height, base tilt)), each from its own start, at pyramid level ``index``;
+    returns them and their costs."""
     level = levels[index]
-    prob = _LevelProblem(level, template_model(template), config, index)
-    free = config.free_center and free_center
-    centers = np.array([c.center for c in cams])
-    to_m, dm_dp = _camera_fns(centers, cams[0].image_size, cams[0].base_tilt, level.scale)
-    prob.restrict_to_view(to_m(_camera_arrays(cams, free), np.arange(len(cams))))
-    p, cost = _lm(prob, _camera_arrays(cams, free), to_m, dm_dp, iterations)
-    out = [PTZCamera(float(np.exp(r[0])), float(r[1]), float(r[2]),
-                     r[4:7] if free else c.center, c.image_size, float(r[3]), c.base_tilt)
-           for r, c in zip(p, cams)]
-    return out, cost
+    prob = _LevelProblem(level, model, config, index)
+    camera = (frame[0] / 2.0, frame[1] / 2.0, level.scale, frame[2])
+    prob.restrict_to_view(ptz_homographies(params, np.zeros((0, 3)), *camera))
+    if config.free_center and free_center:
+        return prob.search(CAMERA, params, iterations, camera=camera)
+    p, cost = prob.search(CAMERA, params[:, :4], iterations, params[:, 4:], camera=camera)
+    return np.concatenate([p, params[:, 4:]], axis=1), cost
 
 
 def evaluate(levels: Sequence[DistanceLevel], template: FieldTemplate, hs: np.ndarray,
@@ -378,30 +304,36 @@ def refine(levels: Sequence[DistanceLevel], template: FieldTemplate, cams: list[
            config: RefineConfig = RefineConfig()) -> Alignment:
     """Multi-start refinement along ``config.schedule`` (all starts on the coarsest level, the
     best few on, ...), then the homography polish of the best. Cameras are for the
-    full-resolution frame."""
+    full-resolution frame (one image size and base tilt)."""
     if not cams:
         raise ValueError("refine needs at least one starting camera")
+    model = template_model(template)
+    frame = (cams[0].image_size[0], cams[0].image_size[1], cams[0].base_tilt)
+    params = np.array([[np.log(c.focal_length), c.pan, c.tilt, c.roll, *c.center]
+                       for c in cams], dtype=np.float64)
     finest = len(levels) - 1
     for index, iterations, keep, free in config.schedule:
-        cams, cost = refine_level(levels, template, cams, index, iterations, config, free)
-        if keep < len(cams):
+        params, cost = _refine_stage(levels, model, params, frame, index, iterations, config,
+                                     free)
+        if keep < len(params):
             # rank on the finest level: the coarse level's wide truncation gives the basin,
             # not the evidence to choose between candidates that both roughly fit
             if index != finest:
-                cost = evaluate(levels, template, np.stack([c.homography for c in cams]),
-                                finest, config)
-            cams = [cams[i] for i in np.argsort(cost)[:keep]]
-    cam = cams[0]
+                hs = ptz_homographies(params, np.zeros((0, 3)), frame[0] / 2.0,
+                                      frame[1] / 2.0, 1.0, frame[2])
+                cost = evaluate(levels, template, hs, finest, config)
+            params = params[np.argsort(cost)[:keep]]
+    p = params[0]
+    cam = PTZCamera(float(np.exp(p[0])), float(p[1]), float(p[2]), p[4:7],
+                    cams[0].image_size, float(p[3]), frame[2])
     level = levels[finest]
-    prob = _LevelProblem(level, template_model(template), config, finest)
+    prob = _LevelProblem(level, model, config, finest)
     s = np.diag([level.scale, level.scale, 1.0])
     m = (s @ cam.homography)[None]
     prob.restrict_to_view(m)
     if config.polish_iterations:
-        to_m, dm_dp = _homography_fns(m)
-        d, _ = _lm(prob, np.zeros((1, 8)), to_m, dm_dp, config.polish_iterations)
-        m = to_m(d, np.arange(1))
-    prob.n_reference = None
+        d, _ = prob.search(HOMOGRAPHY, np.zeros((1, 8)), config.polish_iterations, m0=m)
+        m = m @ (np.eye(3) + np.append(d[0], 0.0).reshape(3, 3))
     res = prob.align(m)
     precision, recall, n_vis, structure = prob.quality(res)
     h = np.linalg.inv(s) @ m[0]
