@@ -65,6 +65,12 @@ class RefineConfig:
     coarse level too made no difference on ``bench synthetic``)."""
     polish_iterations: int = 3
     """8-parameter homography iterations at the finest level (0: camera only)."""
+    polish_max_shift_px: float = 20.0
+    """The polish may move template points in view at most this far (px of a 1280-wide
+    frame) from the camera's homography: it corrects what no pinhole camera explains (a
+    hand-made ground truth is a few px off any), and a larger shift means it slid along
+    ambiguous markings (or collapsed the view onto one line); then the camera's homography
+    is kept."""
     max_model_points: tuple[int, ...] = (150, 600)
     """Template marking points used at each level: those near the view, evenly thinned to at
     most this many (zoomed views keep the full 0.5 m spacing). 250 on the coarse level
@@ -300,6 +306,20 @@ def evaluate(levels: Sequence[DistanceLevel], template: FieldTemplate, hs: np.nd
     return prob.align(m).cost
 
 
+def _max_shift(m: np.ndarray, reference: np.ndarray, points: np.ndarray) -> float:
+    """Largest distance (px) between where M and ``reference`` (3, 3) put the points (N, 3)
+    that ``reference`` sees in front of the camera; inf if M puts one behind it."""
+    q, r = points @ m.T, points @ reference.T
+    front = r[:, 2] > 0
+    if not front.any():
+        return 0.0
+    q, r = q[front], r[front]
+    if not (q[:, 2] > 0).all():
+        return float("inf")
+    shift = np.linalg.norm(q[:, :2] / q[:, 2:] - r[:, :2] / r[:, 2:], axis=1).max()
+    return float(shift) if np.isfinite(shift) else float("inf")
+
+
 def refine(levels: Sequence[DistanceLevel], template: FieldTemplate, cams: list[PTZCamera],
            config: RefineConfig = RefineConfig()) -> Alignment:
     """Multi-start refinement along ``config.schedule`` (all starts on the coarsest level, the
@@ -333,7 +353,10 @@ def refine(levels: Sequence[DistanceLevel], template: FieldTemplate, cams: list[
     prob.restrict_to_view(m)
     if config.polish_iterations:
         d, _ = prob.search(HOMOGRAPHY, np.zeros((1, 8)), config.polish_iterations, m0=m)
-        m = m @ (np.eye(3) + np.append(d[0], 0.0).reshape(3, 3))
+        polished = m @ (np.eye(3) + np.append(d[0], 0.0).reshape(3, 3))
+        limit = config.polish_max_shift_px * level.size[0] / 1280.0
+        if _max_shift(polished[0], m[0], prob.points) <= limit:
+            m = polished
     res = prob.align(m)
     precision, recall, n_vis, structure = prob.quality(res)
     h = np.linalg.inv(s) @ m[0]

@@ -1,5 +1,6 @@
 """LK refinement on truncated distance images: recovers known perturbations, is robust to
 occlusion and clutter, and reports alignment quality honestly."""
+import cv2
 import numpy as np
 import pytest
 
@@ -141,3 +142,32 @@ def test_degenerate_homographies_explain_nothing(cameras):
     costs = evaluate(levels, TEMPLATE, bad)
     assert costs[0] < 0.05
     np.testing.assert_array_equal(costs[1:], 1.0)
+
+
+def _shift_px(h: np.ndarray, reference: np.ndarray) -> float:
+    """Largest image distance (px) between where h and reference put template points that
+    reference shows inside the frame."""
+    p = TEMPLATE.sample_points_with_ids(0.5)[0]
+    pts = np.c_[p, np.ones(len(p))]
+    ref, got = pts @ reference.T, pts @ h.T
+    u = ref[:, :2] / ref[:, 2:]
+    seen = (ref[:, 2] > 0) & (u[:, 0] >= 0) & (u[:, 0] <= SIZE[0]) & (u[:, 1] >= 0) & \
+        (u[:, 1] <= SIZE[1])
+    return float(np.linalg.norm(got[seen, :2] / got[seen, 2:] - u[seen], axis=1).max())
+
+
+def test_polish_stays_within_its_limit_of_the_camera(cameras):
+    """The free homography polish may only correct the camera a little: with a limit of 0 px
+    the output is the camera's own homography; a zoomed view of one line (where it could
+    slide along the line or fold the view onto it) stays within the default limit."""
+    cam = cameras[0]
+    levels = observe(render_edges(perturbed(cam, np.random.default_rng(4)).homography,
+                                  TEMPLATE, SIZE, line_width_px=4))
+    a = refine(levels, TEMPLATE, [cam], RefineConfig(polish_max_shift_px=0.0))
+    assert _shift_px(a.homography, a.camera.homography) < 1e-6
+    one_line = np.zeros((720, 1280), np.uint8)
+    cv2.line(one_line, (0, 400), (1279, 380), 255, 4)
+    zoomed = PTZCamera(6000.0, np.radians(-14.7), np.radians(-17.2), [51.9, -45.1, 16.8], SIZE)
+    a = refine(observe(one_line), TEMPLATE, [zoomed])
+    assert abs(np.linalg.det(a.homography / np.linalg.norm(a.homography))) > 1e-12
+    assert _shift_px(a.homography, a.camera.homography) <= RefineConfig().polish_max_shift_px
