@@ -65,12 +65,12 @@ class RefineConfig:
     coarse level too made no difference on ``bench synthetic``)."""
     polish_iterations: int = 3
     """8-parameter homography iterations at the finest level (0: camera only)."""
-    polish_max_shift_px: float = 20.0
-    """The polish may move template points in view at most this far (px of a 1280-wide
-    frame) from the camera's homography: it corrects what no pinhole camera explains (a
-    hand-made ground truth is a few px off any), and a larger shift means it slid along
-    ambiguous markings (or collapsed the view onto one line); then the camera's homography
-    is kept."""
+    polish_max_area_change: float = 4.0
+    """The polish may change the homography's area scale (|det| of H / |H|^3) at most by
+    this factor either way, and must keep every template point in view in front of the
+    camera; otherwise the camera's homography is kept. It corrects what no pinhole camera
+    explains (the hand-made WorldCup homographies are tens of px off any in places), but
+    with a single line in view it can fold the view onto that line (a singular H)."""
     max_model_points: tuple[int, ...] = (150, 600)
     """Template marking points used at each level: those near the view, evenly thinned to at
     most this many (zoomed views keep the full 0.5 m spacing). 250 on the coarse level
@@ -306,18 +306,23 @@ def evaluate(levels: Sequence[DistanceLevel], template: FieldTemplate, hs: np.nd
     return prob.align(m).cost
 
 
-def _max_shift(m: np.ndarray, reference: np.ndarray, points: np.ndarray) -> float:
-    """Largest distance (px) between where M and ``reference`` (3, 3) put the points (N, 3)
-    that ``reference`` sees in front of the camera; inf if M puts one behind it."""
-    q, r = points @ m.T, points @ reference.T
-    front = r[:, 2] > 0
-    if not front.any():
-        return 0.0
-    q, r = q[front], r[front]
-    if not (q[:, 2] > 0).all():
-        return float("inf")
-    shift = np.linalg.norm(q[:, :2] / q[:, 2:] - r[:, :2] / r[:, 2:], axis=1).max()
-    return float(shift) if np.isfinite(shift) else float("inf")
+def _polish_acceptable(polished: np.ndarray, camera: np.ndarray, points: np.ndarray,
+                       size: tuple[int, int], max_area_change: float) -> bool:
+    """Whether a polished homography (3, 3) still describes the camera's view: the points
+    (N, 3) that ``camera`` shows inside the image of ``size`` (w, h) stay in front of the
+    camera, and the area scale changes at most ``max_area_change`` times."""
+    def area(h: np.ndarray) -> float:
+        return abs(np.linalg.det(h)) / np.linalg.norm(h) ** 3
+
+    r = points @ camera.T
+    with np.errstate(divide="ignore", invalid="ignore"):
+        u = r[:, :2] / r[:, 2:]
+    seen = (r[:, 2] > 0) & (u[:, 0] >= 0) & (u[:, 0] <= size[0]) & (u[:, 1] >= 0) & \
+        (u[:, 1] <= size[1])
+    if not np.all(np.isfinite(polished)) or not ((points[seen] @ polished[2]) > 0).all():
+        return False
+    ratio = area(polished) / area(camera)
+    return 1.0 / max_area_change <= ratio <= max_area_change
 
 
 def refine(levels: Sequence[DistanceLevel], template: FieldTemplate, cams: list[PTZCamera],
@@ -354,8 +359,8 @@ def refine(levels: Sequence[DistanceLevel], template: FieldTemplate, cams: list[
     if config.polish_iterations:
         d, _ = prob.search(HOMOGRAPHY, np.zeros((1, 8)), config.polish_iterations, m0=m)
         polished = m @ (np.eye(3) + np.append(d[0], 0.0).reshape(3, 3))
-        limit = config.polish_max_shift_px * level.size[0] / 1280.0
-        if _max_shift(polished[0], m[0], prob.points) <= limit:
+        if _polish_acceptable(polished[0], m[0], prob.points, level.size,
+                              config.polish_max_area_change):
             m = polished
     res = prob.align(m)
     precision, recall, n_vis, structure = prob.quality(res)

@@ -144,30 +144,24 @@ def test_degenerate_homographies_explain_nothing(cameras):
     np.testing.assert_array_equal(costs[1:], 1.0)
 
 
-def _shift_px(h: np.ndarray, reference: np.ndarray) -> float:
-    """Largest image distance (px) between where h and reference put template points that
-    reference shows inside the frame."""
-    p = TEMPLATE.sample_points_with_ids(0.5)[0]
-    pts = np.c_[p, np.ones(len(p))]
-    ref, got = pts @ reference.T, pts @ h.T
-    u = ref[:, :2] / ref[:, 2:]
-    seen = (ref[:, 2] > 0) & (u[:, 0] >= 0) & (u[:, 0] <= SIZE[0]) & (u[:, 1] >= 0) & \
-        (u[:, 1] <= SIZE[1])
-    return float(np.linalg.norm(got[seen, :2] / got[seen, 2:] - u[seen], axis=1).max())
+def _area(h: np.ndarray) -> float:
+    return abs(np.linalg.det(h)) / np.linalg.norm(h) ** 3
 
 
-def test_polish_stays_within_its_limit_of_the_camera(cameras):
-    """The free homography polish may only correct the camera a little: with a limit of 0 px
-    the output is the camera's own homography; a zoomed view of one line (where it could
-    slide along the line or fold the view onto it) stays within the default limit."""
+def test_polish_stays_a_view_of_the_camera(cameras):
+    """The free homography polish may only correct the camera: allowed no change of area
+    scale, the output is the camera's own homography; on a zoomed view of one line (where it
+    could fold the view onto the line, a singular H) it stays within the default bound."""
     cam = cameras[0]
     levels = observe(render_edges(perturbed(cam, np.random.default_rng(4)).homography,
                                   TEMPLATE, SIZE, line_width_px=4))
-    a = refine(levels, TEMPLATE, [cam], RefineConfig(polish_max_shift_px=0.0))
-    assert _shift_px(a.homography, a.camera.homography) < 1e-6
+    a = refine(levels, TEMPLATE, [cam], RefineConfig(polish_max_area_change=1.0))
+    h, hc = a.homography, a.camera.homography
+    np.testing.assert_allclose(h / h[2, 2], hc / hc[2, 2], rtol=1e-9, atol=1e-9)
     one_line = np.zeros((720, 1280), np.uint8)
     cv2.line(one_line, (0, 400), (1279, 380), 255, 4)
     zoomed = PTZCamera(6000.0, np.radians(-14.7), np.radians(-17.2), [51.9, -45.1, 16.8], SIZE)
     a = refine(observe(one_line), TEMPLATE, [zoomed])
-    assert abs(np.linalg.det(a.homography / np.linalg.norm(a.homography))) > 1e-12
-    assert _shift_px(a.homography, a.camera.homography) <= RefineConfig().polish_max_shift_px
+    ratio = _area(a.homography) / _area(a.camera.homography)
+    limit = RefineConfig().polish_max_area_change
+    assert 1 / limit <= ratio <= limit
