@@ -104,10 +104,10 @@ class Calibrator:
                              f"database ({db_w}x{db_h})")
 
     @staticmethod
-    def has_markings(edges: np.ndarray) -> bool:
-        """Enough lit pixels to hold field markings at all."""
-        h, w = edges.shape
-        return int(np.count_nonzero(edges >= 128)) >= MIN_EDGE_PIXELS * (w * h) / (1280 * 720)
+    def has_markings(levels: DistancePyramid) -> bool:
+        """Enough lit pixels in an edge image (its distance pyramid) to hold field markings."""
+        h, w = levels.edges.shape
+        return levels.lit_pixels() >= MIN_EDGE_PIXELS * (w * h) / (1280 * 720)
 
     def judge(self, a: Alignment) -> tuple[bool, str, float]:
         """(ok, reason, confidence) of an alignment."""
@@ -139,10 +139,11 @@ class Calibrator:
         database's aspect ratio)."""
         t0 = time.perf_counter()
         self.check_edges(edges)
-        if not self.has_markings(edges):
+        levels = observe(edges, self.config.refine)
+        if not self.has_markings(levels):
             return CameraEstimate(False, "no field markings", 0.0, None, None,
                                   timing_ms={"total": 1e3 * (time.perf_counter() - t0)})
-        levels = observe(edges, self.config.refine).computed()
+        levels.computed()
         t1 = time.perf_counter()
         best, retrieve_ms = self.relocalise(edges, levels)
         t2 = time.perf_counter()

@@ -153,6 +153,15 @@ class DistancePyramid(Sequence[DistanceLevel]):
             self._resized[size] = cv2.resize(src, size, interpolation=cv2.INTER_AREA)
         return self._resized[size]
 
+    def lit_pixels(self) -> float:
+        """Lit (white) area of the edge image in its own pixels, from the finest level's
+        copy (area resizing keeps the sum, so this is sum(edges) / 255 without a full-size
+        pass)."""
+        h, w = self.edges.shape
+        lw = min(self.config.level_widths[-1], w)
+        small = self.resized((lw, max(1, round(h * lw / w))))
+        return cv2.sumElems(small)[0] / 255.0 * (w * h) / small.size
+
     def _compute(self, index: int) -> DistanceLevel:
         cfg, edges = self.config, self.edges
         h, w = edges.shape

@@ -97,12 +97,12 @@ class Tracker:
         cal = self.calibrator
         t0 = time.perf_counter()
         cal.check_edges(edges)
-        if not cal.has_markings(edges):
+        levels = observe(edges, cal.config.refine)
+        if not cal.has_markings(levels):
             self._previous = None
             return CameraEstimate(False, "no field markings", 0.0, None, None,
                                   timing_ms={"total": 1e3 * (time.perf_counter() - t0)},
                                   state=LOST)
-        levels = observe(edges, cal.config.refine)
         t1 = time.perf_counter()
         timing = {"observe": 1e3 * (t1 - t0)}
         if self._previous is not None:
