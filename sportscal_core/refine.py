@@ -170,13 +170,16 @@ class DistancePyramid(Sequence[DistanceLevel]):
         small = self.resized((lw, lh))
         binary = (small >= 48).astype(np.uint8) * 255
         trunc = cfg.truncation_px[index] * lw / 1280.0
-        dist = truncated_distance(binary, trunc)
+        # the 5x5 chamfer distance is within ~2 % of the exact one (< 0.3 px inside the
+        # truncation) and runs in half the time on one thread
+        dist = truncated_distance(binary, trunc, precise=False)
         maps = cv2.merge([dist, cv2.Sobel(dist, cv2.CV_32F, 1, 0, ksize=3, scale=0.125),
                           cv2.Sobel(dist, cv2.CV_32F, 0, 1, ksize=3, scale=0.125)])
-        ys, xs = np.nonzero(binary)
-        step = max(1, -(-len(xs) // cfg.max_observed_points[index]))
-        pts = np.stack([xs[::step] + 0.5, ys[::step] + 0.5, np.ones(len(xs[::step]))], axis=1)
-        return DistanceLevel(lw / w, (lw, lh), maps, pts.astype(np.float64), trunc)
+        lit = cv2.findNonZero(binary)  # (x, y) in row-major order
+        xy = np.zeros((0, 2)) if lit is None else lit.reshape(-1, 2)
+        xy = xy[::max(1, -(-len(xy) // cfg.max_observed_points[index]))] + 0.5
+        pts = np.column_stack([xy, np.ones(len(xy))]).astype(np.float64)
+        return DistanceLevel(lw / w, (lw, lh), maps, pts, trunc)
 
 
 @dataclass(frozen=True)
