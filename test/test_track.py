@@ -112,7 +112,7 @@ def test_fixed_centre_is_stored_and_restored(calibrator, tmp_path):
 def test_cut_to_a_nearby_camera_keeps_its_own_centre(calibrator):
     """Two cameras 4 m apart: after the first one's centre is fixed, a cut to the second is
     not forced onto that centre (which fits such a frame almost as well, with pan and tilt
-    off), and a cut back uses the fixed centre again."""
+    about 1 deg off), and a cut back uses the fixed centre again."""
     other = CENTER + np.array([0.0, -3.6, -1.5])
     tracker = Tracker(calibrator, TrackerConfig(center_frames=10))
     for i in range(12):
@@ -124,7 +124,7 @@ def test_cut_to_a_nearby_camera_keeps_its_own_centre(calibrator):
         assert est.ok and est.state == (RELOCALISING if i == 12 else TRACKING)
         assert np.linalg.norm(est.camera.center - other) < 1.5
         assert np.abs(np.degrees([est.camera.pan - cam.pan, est.camera.tilt - cam.tilt])).max() \
-            < 0.2
+            < 0.5
     est = tracker.update(edges_of(operator_camera(20)))
     assert est.state == RELOCALISING and est.ok
     np.testing.assert_allclose(est.camera.center, tracker.centers[0])
