@@ -115,7 +115,10 @@ class Tracker:
             t1 = t2
         self._pending = []  # a cut or a loss: the next frames may be another camera
         a, retrieve_ms = cal.relocalise(edges, levels)
-        a, self._track_center = self._identify(levels, a)
+        if cal.judge(a)[0]:  # (an untrusted frame publishes nothing: no time spent on it)
+            a, self._track_center = self._identify(levels, a)
+        else:
+            self._track_center = None
         t2 = time.perf_counter()
         timing.update(retrieve=retrieve_ms, refine=1e3 * (t2 - t1) - retrieve_ms,
                       total=1e3 * (t2 - t0))
