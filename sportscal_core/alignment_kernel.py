@@ -143,7 +143,9 @@ def _inverse3(a, out):
 @nb.njit(cache=True, nogil=True)
 def _align_one(mi, problem, n_ref, with_normal, vi, rf, rb, jtj, jtr):
     """Robust cost and points in view of one homography M (3, 3) (see :func:`align_batch`);
-    fills rf (N,), rb (K,) and, ``with_normal``, jtj (9, 9), jtr (9) (vi: 3x3 scratch)."""
+    fills rf (N,), rb (K,) and, ``with_normal``, J^T W J (9, 9) and J^T W r (9) w.r.t.
+    vec(M) into jtj, jtr (vi: 3x3 scratch). n_ref: template points in view at the start of
+    an LM run (< 0: the current count); fewer in view later count as unaligned."""
     points, level_maps, edge_px, field_maps, to_map, t, s2, backward_weight = problem
     n, k = points.shape[0], edge_px.shape[0]
     h, w = level_maps.shape[0], level_maps.shape[1]
@@ -237,9 +239,9 @@ def _align_one(mi, problem, n_ref, with_normal, vi, rf, rb, jtj, jtr):
 
 
 @nb.njit(cache=True, nogil=True)
-def align_batch(m, problem, n_reference, with_normal):
-    """Residuals, cost and (optionally) normal equations of homographies M (B, 3, 3); a
-    singular or non-finite M explains nothing (cost 1, zero normal equations).
+def align_batch(m, problem):
+    """Residuals and robust cost of homographies M (B, 3, 3) (field metres -> level px); a
+    singular or non-finite M explains nothing (cost 1).
 
     ``problem`` = (points, level_maps, edge_px, field_maps, to_map, truncation, sigma2,
     backward_weight): points (N, 3) homogeneous template points (m); level_maps (h, w, 3)
@@ -247,25 +249,20 @@ def align_batch(m, problem, n_reference, with_normal):
     observed edge pixel centres (level px); field_maps (hm, wm, 3) template distance (m)
     and gradient; to_map (3,) scale, x offset, y offset of field metres -> field-map
     pixels; truncation (level px); sigma2 the Geman-McClure scale (px^2); the backward
-    term's weight. n_reference (B,) points in view at the start of an LM run (< 0: use the
-    current count).
+    term's weight.
 
     Returns cost (B,) in [0, 1], n_in (B,) points in view, rf (B, N) forward residuals
-    (inf outside the view), rb (B, K) backward residuals, and J^T W J (B, 9, 9), J^T W r
-    (B, 9) with respect to vec(M) (zeros unless ``with_normal``).
+    (inf outside the view) and rb (B, K) backward residuals.
     """
     nb_, n, k = m.shape[0], problem[0].shape[0], problem[2].shape[0]
     cost = np.ones(nb_)
     n_in = np.zeros(nb_, np.int64)
     rf = np.empty((nb_, n))
     rb = np.empty((nb_, k))
-    jtj = np.empty((nb_, 9, 9))
-    jtr = np.empty((nb_, 9))
-    vi = np.empty((3, 3))
+    jtj, jtr, vi = np.empty((9, 9)), np.empty(9), np.empty((3, 3))
     for i in range(nb_):
-        cost[i], n_in[i] = _align_one(m[i], problem, n_reference[i], with_normal, vi, rf[i],
-                                      rb[i], jtj[i], jtr[i])
-    return cost, n_in, rf, rb, jtj, jtr
+        cost[i], n_in[i] = _align_one(m[i], problem, -1, False, vi, rf[i], rb[i], jtj, jtr)
+    return cost, n_in, rf, rb
 
 
 CAMERA, HOMOGRAPHY = 0, 1

@@ -254,9 +254,8 @@ class _LevelProblem:
 
     def align(self, m: np.ndarray) -> "_Residuals":
         """Residuals and cost of M (B, 3, 3)."""
-        out = align_batch(np.ascontiguousarray(m, dtype=np.float64), self.problem,
-                          np.full(len(m), -1, np.int64), False)
-        return _Residuals(*out[:4])
+        return _Residuals(*align_batch(np.ascontiguousarray(m, dtype=np.float64),
+                                       self.problem))
 
     def search(self, kind: int, params: np.ndarray, iterations: int,
                centers: np.ndarray = np.zeros((0, 3)), m0: np.ndarray = np.zeros((0, 3, 3)),
