@@ -4,9 +4,8 @@ from __future__ import annotations
 
 import argparse
 import sys
-from pathlib import Path
 
-from ..fields import available_sports
+from .training_options import add_training_arguments, training_setup
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
@@ -15,43 +14,24 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
                                    "a marking U-Net on the masked image; Chen & Little, "
                                    "Sec. III-C) on synthetic broadcast frames. Seeded and "
                                    "resumable (checkpoint <out>.ckpt).")
-    p.add_argument("--sport", default="soccer", choices=available_sports())
-    p.add_argument("--prior", help="venue prior name or YAML (default: the sport's bundled one)")
-    p.add_argument("--out", required=True, help="weights file to write (.pt)")
-    p.add_argument("--steps", type=int, default=1000, help="optimiser steps (default 1000)")
-    p.add_argument("--batch", type=int, default=8, help="frames per step (default 8)")
-    p.add_argument("--seed", type=int, default=0)
-    p.add_argument("--lr", type=float, default=2e-3, help="Adam learning rate (cosine decay)")
+    add_training_arguments(p, steps=1000, batch=8, lr=2e-3, threads=1, batch_unit="frames")
     p.add_argument("--pool", type=int, default=300, help="frames kept in memory (default 300)")
     p.add_argument("--refresh-every", type=int, default=10, metavar="K",
                    help="replace one pool frame by a fresh one every K steps (0: never)")
     p.add_argument("--gan", action="store_true",
                    help="pix2pix loss for the markings: PatchGAN + 100 x L1 (default BCE)")
     p.add_argument("--save-every", type=int, default=100, help="checkpoint period, steps")
-    p.add_argument("--threads", type=int, default=1, help="torch CPU threads (default 1)")
-    p.add_argument("--resume", action="store_true",
-                   help="continue from <out>.ckpt when it exists (same options, --steps may grow)")
-    p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(run=run)
 
 
 def run(args: argparse.Namespace) -> int:
-    import torch
-
     from ..detect.train import TrainConfig, train_detector
-    from ..prior import DEFAULT_PRIOR, load_prior
 
     if args.steps < 1 or args.batch < 1:
         raise ValueError("--steps and --batch must be >= 1")
     if args.threads < 1 or args.pool < 1 or args.save_every < 1 or args.refresh_every < 0:
         raise ValueError("--threads, --pool and --save-every must be >= 1, --refresh-every >= 0")
-    out = Path(args.out)
-    if out.suffix not in (".pt", ".pth"):
-        raise ValueError(f"--out {out}: use a .pt file name")
-    torch.set_num_threads(args.threads)
-    prior = load_prior(args.prior or DEFAULT_PRIOR.get(args.sport, args.sport))
-    if prior.sport != args.sport:
-        raise ValueError(f"prior {prior.name!r} is for {prior.sport}, not {args.sport}")
+    out, prior = training_setup(args)
     cfg = TrainConfig(sport=args.sport, prior=prior.name, steps=args.steps, batch=args.batch,
                       seed=args.seed, lr=args.lr, pool=args.pool,
                       refresh_every=args.refresh_every, gan=args.gan,

@@ -4,9 +4,8 @@ from __future__ import annotations
 import argparse
 import json
 import sys
-from pathlib import Path
 
-from ..fields import available_sports
+from .training_options import add_training_arguments, training_setup
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
@@ -14,44 +13,24 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
                        description="Train the siamese edge-feature network (Chen & Little, "
                                    "Sec. III-B) on edge-image pairs rendered on the fly from a "
                                    "venue prior. Seeded and resumable (checkpoint <out>.ckpt).")
-    p.add_argument("--sport", default="soccer", choices=available_sports())
-    p.add_argument("--prior", help="venue prior name or YAML (default: the sport's bundled one)")
-    p.add_argument("--out", required=True, help="weights file to write (.pt)")
-    p.add_argument("--steps", type=int, default=6000, help="optimiser steps (default 6000)")
-    p.add_argument("--batch", type=int, default=64, help="pairs per step (default 64)")
-    p.add_argument("--seed", type=int, default=0)
-    p.add_argument("--lr", type=float, default=1e-3, help="Adam learning rate (cosine decay)")
+    add_training_arguments(p, steps=6000, batch=64, lr=1e-3, threads=2, batch_unit="pairs")
     p.add_argument("--center-jitter", type=float, default=0.25,
                    help="std of the partner camera's centre offset, in prior stds (0.25)")
     p.add_argument("--no-augment", action="store_true", help="train on clean renderings only")
-    p.add_argument("--threads", type=int, default=2, help="torch CPU threads (default 2)")
-    p.add_argument("--resume", action="store_true",
-                   help="continue from <out>.ckpt when it exists (same options, --steps may grow)")
     p.add_argument("--check", type=int, default=0, metavar="N",
                    help="afterwards, retrieval check with an N-pose database and 500 queries")
-    p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(run=run)
 
 
 def run(args: argparse.Namespace) -> int:
-    import torch
-
     from ..fields import load_template
     from ..features.training import TrainConfig, train_siamese
-    from ..prior import DEFAULT_PRIOR, load_prior
 
     if args.steps < 1 or args.batch < 2:
         raise ValueError("--steps must be >= 1 and --batch >= 2")
     if args.threads < 1:
         raise ValueError("--threads must be >= 1")
-    out = Path(args.out)
-    if out.suffix not in (".pt", ".pth"):
-        raise ValueError(f"--out {out}: use a .pt file name")
-    torch.set_num_threads(args.threads)
-    prior_name = args.prior or DEFAULT_PRIOR.get(args.sport, args.sport)
-    prior = load_prior(prior_name)
-    if prior.sport != args.sport:
-        raise ValueError(f"prior {prior.name!r} is for {prior.sport}, not {args.sport}")
+    out, prior = training_setup(args)
     template = load_template(args.sport)
     cfg = TrainConfig(sport=args.sport, prior=prior.name, steps=args.steps, batch=args.batch,
                       seed=args.seed, lr=args.lr, center_jitter=args.center_jitter,
