@@ -45,7 +45,8 @@ from sportscal_ros.conversions import (camera_info_msg, copy_header, diagnostic_
 from sportscal_ros.image_conversion import (ImageConversionError, array_to_image,
                                             compressed_to_array, image_to_array)
 from sportscal_ros.node_common import (INPUT_QOS, OUTPUT_QOS, FrameStats, StartupError,
-                                       classify_image_error, declare, run_node)
+                                       classify_image_error, declare, publish_node_status,
+                                       run_node)
 
 LOG_THROTTLE_S = 5.0
 OVERLAY_CACHE = 32
@@ -300,9 +301,7 @@ class CalibratorNode(Node):
             level = DiagnosticStatus.WARN
             text = f"not calibrated: {last.reason}" if last is not None \
                 else f"skipping frames ({self.stats.last_skip})"
-        status = make_status(f"sportscal: {self.get_fully_qualified_name()}",
-                             self.get_fully_qualified_name(), level, text, values)
-        self.diag_pub.publish(diagnostic_array([status], stamp=self.get_clock().now().to_msg()))
+        publish_node_status(self, self.diag_pub, level, text, values)
 
     def close(self) -> str:
         """One-line summary for the shutdown log."""

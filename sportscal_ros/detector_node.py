@@ -19,11 +19,12 @@ from rclpy.node import Node
 from sensor_msgs.msg import CompressedImage, Image
 
 from sportscal_core.detect import available_detectors, load_detector
-from sportscal_ros.conversions import copy_header, diagnostic_array, make_status
+from sportscal_ros.conversions import copy_header
 from sportscal_ros.image_conversion import (ImageConversionError, array_to_image,
                                             compressed_to_array, image_to_array)
 from sportscal_ros.node_common import (INPUT_QOS, OUTPUT_QOS, FrameStats, StartupError,
-                                       classify_image_error, declare, run_node)
+                                       classify_image_error, declare, publish_node_status,
+                                       run_node)
 
 LOG_THROTTLE_S = 5.0
 
@@ -107,9 +108,7 @@ class DetectorNode(Node):
             level, text = DiagnosticStatus.WARN, f"skipping frames ({self.stats.last_skip})"
         else:
             level, text = DiagnosticStatus.OK, "ok"
-        status = make_status(f"sportscal: {self.get_fully_qualified_name()}",
-                             self.get_fully_qualified_name(), level, text, values)
-        self.diag_pub.publish(diagnostic_array([status], stamp=self.get_clock().now().to_msg()))
+        publish_node_status(self, self.diag_pub, level, text, values)
 
     def close(self) -> str:
         """One-line summary for the shutdown log."""

@@ -11,7 +11,7 @@ from collections.abc import Callable, Sequence
 import numpy as np
 
 __all__ = ["INPUT_QOS", "OUTPUT_QOS", "StartupError", "FrameStats", "declare", "run_node",
-           "classify_image_error"]
+           "classify_image_error", "publish_node_status"]
 
 
 class StartupError(RuntimeError):
@@ -51,6 +51,14 @@ def declare(node, name: str, default, description: str, *, low=None, high=None, 
                                                             to_value=float(high),
                                                             step=float(step or 0.0))]
     return node.declare_parameter(name, default, desc).value
+
+
+def publish_node_status(node, publisher, level: int, message: str, values: dict) -> None:
+    """Publish the node's ``/diagnostics`` status (name ``sportscal: <node>``), stamped now."""
+    from sportscal_ros.conversions import diagnostic_array, make_status
+    name = node.get_fully_qualified_name()
+    status = make_status(f"sportscal: {name}", name, level, message, values)
+    publisher.publish(diagnostic_array([status], stamp=node.get_clock().now().to_msg()))
 
 
 _ERROR_KINDS = (
