@@ -14,7 +14,8 @@ from sportscal_core.detect.network import NetworkConfig, NetworkDetector, TwoSta
 
 def _untrained(**kw):
     torch.manual_seed(0)
-    cfg = NetworkConfig(surface_size=(64, 36), marking_size=(128, 72), channels=(4, 8, 16))
+    cfg = NetworkConfig(surface_size=(64, 36), marking_size=(128, 72), channels=(4, 8, 16),
+                      surface_channels=(4, 8, 16))
     return NetworkDetector(model=TwoStageNet(cfg))
 
 

@@ -15,7 +15,8 @@ from sportscal_core.detect.train import (FramePool, PatchDiscriminator, TrainCon
                                          _slot_ids, checkpoint_path, train_detector)
 from sportscal_core.prior import load_prior
 
-SMALL = NetworkConfig(surface_size=(64, 36), marking_size=(128, 72), channels=(4, 8, 16))
+SMALL = NetworkConfig(surface_size=(64, 36), marking_size=(128, 72), channels=(4, 8, 16),
+                      surface_channels=(4, 8, 16))
 
 
 @pytest.fixture(scope="module")

@@ -7,7 +7,8 @@ default seeds (1000 and up) are used by no training code.  Scores per frame:
 
 * precision: detected marking pixels within ``--tol`` px of a true marking pixel;
 * recall: true marking pixels (``markings >= 128``) within ``--tol`` px of a detected one;
-* F1 of the two; surface IoU of ``surface >= 128`` against the hard part of the true soft mask.
+* F1 of the two; surface IoU of ``surface >= 128`` against ``true soft mask >= 128`` (the
+  surface and the inner half of its alpha ramp).
 
 Figures are means over frames (and pooled over all pixels, in brackets).
 """

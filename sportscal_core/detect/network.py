@@ -44,15 +44,21 @@ FORMAT = "sportscal-detector-v1"
 
 def NetworkConfig(surface_size: tuple[int, int] = (256, 144),  # noqa: N802 (a plain dict)
                   marking_size: tuple[int, int] = (512, 288),
-                  channels: tuple[int, ...] = (8, 16, 32, 64), unshuffle: int = 2) -> dict:
-    """The architecture as a dict of primitives (stored with the weights)."""
-    for w, h in (surface_size, marking_size):
-        if w % unshuffle or h % unshuffle or w < 16 * unshuffle or h < 16 * unshuffle:
+                  channels: tuple[int, ...] = (8, 16, 32, 64),
+                  surface_channels: tuple[int, ...] = (8, 16, 32, 64, 64, 64),
+                  unshuffle: int = 2) -> dict:
+    """The architecture as a dict of primitives (stored with the weights): ``channels`` of
+    the marking U-Net, ``surface_channels`` of the surface U-Net (deeper: whether the grass
+    at the bottom of a zoomed-in frame is inside the touchline depends on lines far away)."""
+    for (w, h), ch in ((surface_size, surface_channels), (marking_size, channels)):
+        least = unshuffle * 2 ** len(ch)
+        if w % unshuffle or h % unshuffle or min(w, h) < least:
             raise ValueError(f"network size {w}x{h} must be a multiple of {unshuffle} and at "
-                             f"least {16 * unshuffle} px a side")
+                             f"least {least} px a side for {len(ch) - 1} down levels")
     return {"surface_size": [int(v) for v in surface_size],
             "marking_size": [int(v) for v in marking_size],
-            "channels": [int(c) for c in channels], "unshuffle": int(unshuffle)}
+            "channels": [int(c) for c in channels],
+            "surface_channels": [int(c) for c in surface_channels], "unshuffle": int(unshuffle)}
 
 
 def _block(cin: int, cout: int) -> nn.Sequential:
@@ -111,7 +117,7 @@ class TwoStageNet(nn.Module):
         self.config = dict(config or NetworkConfig())
         ch = tuple(self.config["channels"])
         r = int(self.config.get("unshuffle", 2))
-        self.surface = UNet(3, 1, ch, r)
+        self.surface = UNet(3, 1, tuple(self.config.get("surface_channels", ch)), r)
         self.markings = UNet(3, 1, ch, r)
 
     def surface_logits(self, x_small: torch.Tensor) -> torch.Tensor:

@@ -7,6 +7,8 @@ a run is drawn with ``default_rng([seed, 7, k])``: seeded, and disjoint from the
 ``bench detect`` uses).  Each step takes ``batch`` frames of the pool (``default_rng([seed,
 step])``, random horizontal flips) and minimises
 
+A ``grey_share`` of the frames is turned grey (mono cameras).
+
 * stage 1: BCE of the surface logits against the soft surface mask (256x144);
 * stage 2: BCE (positive weight ``pos_weight``) of the marking logits against the visible
   markings, on the image masked by the *true* soft mask (half of the batch) or by stage 1's
@@ -55,6 +57,8 @@ class TrainConfig:
     pool: int = 300
     refresh_every: int = 10
     pos_weight: float = 3.0
+    grey_share: float = 0.1
+    """Share of frames turned to grey (mono cameras, ``mono8`` input) before training."""
     gan: bool = False
     l1_weight: float = 100.0
     save_every: int = 100
@@ -123,8 +127,12 @@ class FramePool:
         f = sample_frame(self.cfg.sport, self.prior,
                          np.random.default_rng([self.cfg.seed, self.salt, frame_id]),
                          image_size=self.big_size)
-        self.big[j] = f.image
-        self.small[j] = cv2.resize(f.image, self.small_size, interpolation=cv2.INTER_AREA)
+        image = f.image
+        if np.random.default_rng([self.cfg.seed, self.salt, frame_id, 1]).random() < \
+                self.cfg.grey_share:
+            image = cv2.cvtColor(cv2.cvtColor(image, cv2.COLOR_BGR2GRAY), cv2.COLOR_GRAY2BGR)
+        self.big[j] = image
+        self.small[j] = cv2.resize(image, self.small_size, interpolation=cv2.INTER_AREA)
         self.surf_big[j] = f.surface
         self.surf_small[j] = cv2.resize(f.surface, self.small_size, interpolation=cv2.INTER_AREA)
         self.marks[j] = np.where(f.markings >= 128, 255, 0)
