@@ -77,6 +77,10 @@ class RefineConfig:
     scored the same on ``bench worldcup``, slower; fewer on the finest loses precision."""
     max_observed_points: tuple[int, ...] = (150, 800)
     """Observed edge pixels kept at each level (evenly subsampled) for the backward term."""
+    rank_points: tuple[int, int] = (300, 300)
+    """Template points and observed edge pixels that rank candidates on the finest level
+    between stages (the ranking needs the evidence of the fine level, not all its
+    points)."""
     inlier_px: float = 4.0
     """A point within this distance (px at 1280 width) counts as aligned."""
     backward_weight: float = 1.0
@@ -228,11 +232,17 @@ class _LevelProblem:
     (field metres -> level px), evaluated and searched by the compiled kernels."""
 
     def __init__(self, level: DistanceLevel, model: TemplateModel, config: RefineConfig,
-                 index: int):
+                 index: int, budget: tuple[int, int] | None = None):
+        """``budget``: (template points, observed edge pixels) instead of the level's
+        ``max_model_points`` and all its edge pixels."""
         self.level, self.model, self.config = level, model, config
-        self.max_points = config.max_model_points[index]
+        self.max_points = config.max_model_points[index] if budget is None else budget[0]
         self.points, self.owner = model.points, model.owner
         self.spacing_m = POINT_SPACING_M
+        edges = level.edge_px
+        if budget is not None and len(edges) > budget[1]:
+            edges = np.ascontiguousarray(edges[::-(-len(edges) // budget[1])])
+        self.edge_px = edges
 
     def restrict_to_view(self, m: np.ndarray, margin: float = 0.25) -> None:
         """Drop marking points far outside the view of every start M (B, 3, 3): at most a
@@ -250,7 +260,7 @@ class _LevelProblem:
     def problem(self) -> tuple:
         """The kernels' view of this level (see :func:`align_batch`)."""
         lv, md = self.level, self.model
-        return (self.points, lv.maps, lv.edge_px, md.maps,
+        return (self.points, lv.maps, self.edge_px, md.maps,
                 np.array([md.to_map[0, 0], md.to_map[0, 2], md.to_map[1, 2]]),
                 float(lv.truncation), float((lv.truncation / 3.0) ** 2),
                 float(self.config.backward_weight))
@@ -311,10 +321,12 @@ def _refine_stage(levels: Sequence[DistanceLevel], model: TemplateModel, params:
 
 
 def evaluate(levels: Sequence[DistanceLevel], template: FieldTemplate, hs: np.ndarray,
-             index: int = 0, config: RefineConfig = RefineConfig()) -> np.ndarray:
-    """Robust alignment cost (B,) of full-res homographies (B, 3, 3) at one level, unrefined."""
+             index: int = 0, config: RefineConfig = RefineConfig(),
+             budget: tuple[int, int] | None = None) -> np.ndarray:
+    """Robust alignment cost (B,) of full-res homographies (B, 3, 3) at one level, unrefined
+    (``budget``: see :class:`_LevelProblem`)."""
     level = levels[index]
-    prob = _LevelProblem(level, template_model(template), config, index)
+    prob = _LevelProblem(level, template_model(template), config, index, budget)
     m = np.diag([level.scale, level.scale, 1.0]) @ hs
     prob.restrict_to_view(m)
     return prob.align(m).cost
@@ -360,7 +372,7 @@ def refine(levels: Sequence[DistanceLevel], template: FieldTemplate, cams: list[
             if index != finest:
                 hs = ptz_homographies(params, np.zeros((0, 3)), frame[0] / 2.0,
                                       frame[1] / 2.0, 1.0, frame[2])
-                cost = evaluate(levels, template, hs, finest, config)
+                cost = evaluate(levels, template, hs, finest, config, config.rank_points)
             params = params[np.argsort(cost)[:keep]]
     p = params[0]
     cam = PTZCamera(float(np.exp(p[0])), float(p[1]), float(p[2]), p[4:7],
