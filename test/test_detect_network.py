@@ -174,3 +174,22 @@ def test_bundled_weights_load_with_weights_only():
     torch.load(DEFAULT_WEIGHTS, map_location="cpu", weights_only=True)
     d = NetworkDetector()
     assert d.detect(np.zeros((720, 1280, 3), np.uint8)).edges.shape == (720, 1280)
+
+
+def test_surface_net_depth_comes_from_its_own_setting():
+    deep = TwoStageNet(NetworkConfig(surface_size=(128, 72), marking_size=(128, 72),
+                                     channels=(4, 8), surface_channels=(4, 8, 16, 16)))
+    assert len(deep.surface.down) == 3 and len(deep.markings.down) == 1
+    old = {k: v for k, v in SMALL.items() if k != "surface_channels"}  # files before the key
+    net = TwoStageNet(old)
+    assert len(net.surface.down) == len(net.markings.down) == 2
+    with pytest.raises(ValueError, match="down levels"):
+        NetworkConfig(surface_size=(64, 36), surface_channels=(4, 8, 16, 16, 16))
+
+
+def test_grey_share_turns_that_share_of_pool_frames_grey():
+    prior = load_prior("worldcup")
+    pool = FramePool(small_cfg(grey_share=1.0), prior, [0, 1])
+    assert np.array_equal(pool.big[..., 0], pool.big[..., 2])
+    colour = FramePool(small_cfg(grey_share=0.0), prior, [0, 1])
+    assert not np.array_equal(colour.big[..., 0], colour.big[..., 2])
