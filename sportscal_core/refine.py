@@ -76,7 +76,7 @@ class RefineConfig:
     most this many (zoomed views keep the full 0.5 m spacing). 250 on the coarse level
     scored the same on ``bench worldcup``, slower; fewer on the finest loses precision."""
     max_observed_points: tuple[int, ...] = (150, 800)
-    """Observed edge pixels kept at each level (evenly subsampled) for the backward term."""
+    """Observed edge pixels used at each level (evenly subsampled) for the backward term."""
     rank_points: tuple[int, int] = (300, 300)
     """Template points and observed edge pixels that rank candidates on the finest level
     between stages (the ranking needs the evidence of the fine level, not all its
@@ -96,7 +96,7 @@ class DistanceLevel:
     scale: float           # level px per full-res px
     size: tuple[int, int]  # (w, h) level px
     maps: np.ndarray       # (h, w, 3) float32: truncated distance (level px), d/dx, d/dy
-    edge_px: np.ndarray    # (M, 3) homogeneous observed edge pixel centres, level px
+    edge_px: np.ndarray    # (M, 3) homogeneous centres of all observed edge pixels, level px
     truncation: float      # level px
 
 
@@ -183,8 +183,7 @@ class DistancePyramid(Sequence[DistanceLevel]):
         maps = cv2.merge([dist, cv2.Sobel(dist, cv2.CV_32F, 1, 0, ksize=3, scale=0.125),
                           cv2.Sobel(dist, cv2.CV_32F, 0, 1, ksize=3, scale=0.125)])
         lit = cv2.findNonZero(binary)  # (x, y) in row-major order
-        xy = np.zeros((0, 2)) if lit is None else lit.reshape(-1, 2)
-        xy = xy[::max(1, -(-len(xy) // cfg.max_observed_points[index]))] + 0.5
+        xy = np.zeros((0, 2)) if lit is None else lit.reshape(-1, 2) + 0.5
         pts = np.column_stack([xy, np.ones(len(xy))]).astype(np.float64)
         return DistanceLevel(lw / w, (lw, lh), maps, pts, trunc)
 
@@ -234,15 +233,16 @@ class _LevelProblem:
     def __init__(self, level: DistanceLevel, model: TemplateModel, config: RefineConfig,
                  index: int, budget: tuple[int, int] | None = None):
         """``budget``: (template points, observed edge pixels) instead of the level's
-        ``max_model_points`` and all its edge pixels."""
+        ``max_model_points`` and ``max_observed_points``."""
         self.level, self.model, self.config = level, model, config
-        self.max_points = config.max_model_points[index] if budget is None else budget[0]
+        if budget is None:
+            budget = (config.max_model_points[index], config.max_observed_points[index])
+        self.max_points = budget[0]
         self.points, self.owner = model.points, model.owner
         self.spacing_m = POINT_SPACING_M
-        edges = level.edge_px
-        if budget is not None and len(edges) > budget[1]:
-            edges = np.ascontiguousarray(edges[::-(-len(edges) // budget[1])])
-        self.edge_px = edges
+        edges = level.edge_px  # evenly thinned (row-major order) to the budget
+        self.edge_px = edges if len(edges) <= budget[1] else \
+            np.ascontiguousarray(edges[::-(-len(edges) // budget[1])])
 
     def restrict_to_view(self, m: np.ndarray, margin: float = 0.25) -> None:
         """Drop marking points far outside the view of every start M (B, 3, 3): at most a
