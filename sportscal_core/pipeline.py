@@ -12,7 +12,7 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
-from .camera import PTZCamera
+from .camera import CameraBatch, PTZCamera
 from .database import FeatureDatabase
 from .detect import MarkingDetector
 from .engine import render_edges
@@ -87,10 +87,12 @@ class Calibrator:
         self.calibrate(render_edges(cam.homography, self.template, cam.image_size,
                                     line_width_px=3.0))
 
-    def candidates(self, edges: np.ndarray, image_size: tuple[int, int]) -> list[PTZCamera]:
+    def candidates(self, edges: np.ndarray, image_size: tuple[int, int]) -> CameraBatch:
         """Retrieved cameras (nearest first), scaled to ``image_size``."""
         idx, _ = self.database.query(self.feature.embed(edges), self.config.top_k)
-        return [self._cameras[int(i)].scaled(image_size) for i in idx[0]]
+        a = self.database.cameras[idx[0]]
+        a[:, 0] *= image_size[0] / self.database.image_size[0]
+        return CameraBatch.from_array(a, image_size, self._cameras.base_tilt)
 
     def check_edges(self, edges: np.ndarray) -> None:
         """Raise ValueError for input that is not an edge image of the database's aspect."""

@@ -37,7 +37,7 @@ import numpy as np
 
 from .alignment_kernel import (CAMERA, HOMOGRAPHY, align_batch, lm_batch,
                                points_near_view, ptz_homographies)
-from .camera import PTZCamera
+from .camera import CameraBatch, PTZCamera
 from .engine import truncated_distance
 from .fields import FieldTemplate
 
@@ -351,17 +351,22 @@ def _polish_acceptable(polished: np.ndarray, camera: np.ndarray, points: np.ndar
     return 1.0 / max_area_change <= ratio <= max_area_change
 
 
-def refine(levels: Sequence[DistanceLevel], template: FieldTemplate, cams: list[PTZCamera],
+def refine(levels: Sequence[DistanceLevel], template: FieldTemplate,
+           cams: Sequence[PTZCamera] | CameraBatch,
            config: RefineConfig = RefineConfig()) -> Alignment:
     """Multi-start refinement along ``config.schedule`` (all starts on the coarsest level, the
     best few on, ...), then the homography polish of the best. Cameras are for the
     full-resolution frame (one image size and base tilt)."""
-    if not cams:
+    if not len(cams):
         raise ValueError("refine needs at least one starting camera")
     model = template_model(template)
-    frame = (cams[0].image_size[0], cams[0].image_size[1], cams[0].base_tilt)
-    params = np.array([[np.log(c.focal_length), c.pan, c.tilt, c.roll, *c.center]
-                       for c in cams], dtype=np.float64)
+    if not isinstance(cams, CameraBatch):
+        cams = CameraBatch.from_array(np.array([[c.focal_length, c.pan, c.tilt, c.roll,
+                                                 *c.center] for c in cams]),
+                                      cams[0].image_size, cams[0].base_tilt)
+    frame = (cams.image_size[0], cams.image_size[1], cams.base_tilt)
+    params = cams.as_array()
+    params[:, 0] = np.log(params[:, 0])
     finest = len(levels) - 1
     for index, iterations, keep, free in config.schedule:
         params, cost = _refine_stage(levels, model, params, frame, index, iterations, config,
@@ -376,7 +381,7 @@ def refine(levels: Sequence[DistanceLevel], template: FieldTemplate, cams: list[
             params = params[np.argsort(cost)[:keep]]
     p = params[0]
     cam = PTZCamera(float(np.exp(p[0])), float(p[1]), float(p[2]), p[4:7],
-                    cams[0].image_size, float(p[3]), frame[2])
+                    cams.image_size, float(p[3]), frame[2])
     level = levels[finest]
     prob = _LevelProblem(level, model, config, finest)
     s = np.diag([level.scale, level.scale, 1.0])
