@@ -287,6 +287,25 @@ def test_bundled_weights_load_with_weights_only(deep):
     assert deep.describe()["weights"] == "bundled:siamese_soccer.pt"
 
 
+BUNDLED_SPORTS = ("basketball", "volleyball")
+"""Sports besides soccer with bundled siamese weights (models/README.md)."""
+
+
+@pytest.mark.parametrize("sport", BUNDLED_SPORTS)
+def test_other_sports_bundled_weights(sport):
+    from sportscal_core.fields import load_template
+    from sportscal_core.prior import DEFAULT_PRIOR, load_prior
+
+    blob = torch.load(bundled_weights(sport), map_location="cpu", weights_only=True)
+    assert blob["metadata"]["sport"] == sport
+    assert blob["metadata"]["prior"] == DEFAULT_PRIOR[sport]
+    feature = load_feature("deep", sport)
+    prior, template = load_prior(DEFAULT_PRIOR[sport]), load_template(sport)
+    base, near, far = _near_far(prior)
+    assert _mean_sq_dist(feature, base, near, template) < \
+        0.5 * _mean_sq_dist(feature, base, far, template)
+
+
 def test_bundled_weights_nearer_poses_nearer_features(deep, prior, template):
     base, near, far = _near_far(prior)
     assert _mean_sq_dist(deep, base, near, template) < \

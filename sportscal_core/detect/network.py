@@ -12,10 +12,11 @@ Both outputs are resized back to the input frame's size (linear), so ``Detection
 mask in 0..255, pixel-aligned with the input like the classical detector.
 
 Each U-Net folds its input 2x2 into channels (pixel unshuffle: it runs at half its input
-resolution but sees every pixel, and unfolds its logits back), then has three down/up levels
-(channels 8-16-32-64), 3x3 convolutions with batch norm and ReLU, bilinear upsampling and
-additive skips; about 40 k parameters each.  Weights (``sportscal train-detector``) are a plain dict of tensors and
-primitives, read only with ``torch.load(weights_only=True)``; the bundled soccer weights are
+resolution but sees every pixel, and unfolds its logits back), then has down/up levels (the
+marking net three, channels 8-16-32-64, 40 k parameters; the surface net five, 8-16-32-64-64-64,
+200 k parameters, to see the whole frame), 3x3 convolutions with batch norm and ReLU,
+bilinear upsampling and additive skips.  Weights (``sportscal train-detector``) are a plain
+dict of tensors and primitives, read only with ``torch.load(weights_only=True)``; the bundled soccer weights are
 ``sportscal_core/models/detector_soccer.pt``.
 """
 from __future__ import annotations
