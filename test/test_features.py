@@ -287,7 +287,7 @@ def test_bundled_weights_load_with_weights_only(deep):
     assert deep.describe()["weights"] == "bundled:siamese_soccer.pt"
 
 
-BUNDLED_SPORTS = ("basketball", "volleyball")
+BUNDLED_SPORTS = ("basketball", "volleyball", "ice_hockey", "tennis")
 """Sports besides soccer with bundled siamese weights (models/README.md)."""
 
 
