@@ -385,7 +385,8 @@ def refine(levels: Sequence[DistanceLevel], template: FieldTemplate,
     level = levels[finest]
     prob = _LevelProblem(level, model, config, finest)
     s = np.diag([level.scale, level.scale, 1.0])
-    m = (s @ cam.homography)[None]
+    m = ptz_homographies(params[:1], np.zeros((0, 3)), frame[0] / 2.0, frame[1] / 2.0,
+                         level.scale, frame[2])
     prob.restrict_to_view(m)
     if config.polish_iterations:
         d, _ = prob.search(HOMOGRAPHY, np.zeros((1, 8)), config.polish_iterations, m0=m)

@@ -41,7 +41,7 @@ class TrackerConfig:
     """Tracking settings."""
 
     refine: RefineConfig = field(default_factory=lambda: RefineConfig(
-        schedule=((1, 3, 1, True),), polish_iterations=1, max_model_points=(150, 400),
+        schedule=((1, 2, 1, True),), polish_iterations=1, max_model_points=(150, 400),
         max_observed_points=(150, 800)))
     """Refinement from the previous frame: the finest level only."""
     center_frames: int = 25
