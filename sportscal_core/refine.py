@@ -57,8 +57,8 @@ class RefineConfig:
     truncation_px: tuple[float, ...] = (160.0, 48.0)
     """Distance truncation of each level, px of a 1280-wide frame: wide on coarse levels for
     a wide basin, the paper's 30-50 px on the finest."""
-    schedule: tuple[tuple[int, int, int, bool], ...] = ((0, 3, 4, False), (0, 5, 2, False),
-                                                         (1, 6, 1, True))
+    schedule: tuple[tuple[int, int, int, bool], ...] = ((0, 3, 4, False), (0, 4, 2, False),
+                                                         (1, 5, 1, True))
     """Camera stages (level index, most LM iterations, candidates kept after it, centre
     free): every start is refined briefly on the coarsest level with its centre fixed, the
     best few further, the best on the finer level with its centre free (freeing it on the
@@ -71,11 +71,12 @@ class RefineConfig:
     camera; otherwise the camera's homography is kept. It corrects what no pinhole camera
     explains (the hand-made WorldCup homographies are tens of px off any in places), but
     with a single line in view it can fold the view onto that line (a singular H)."""
-    max_model_points: tuple[int, ...] = (150, 600)
+    max_model_points: tuple[int, ...] = (100, 600)
     """Template marking points used at each level: those near the view, evenly thinned to at
-    most this many (zoomed views keep the full 0.5 m spacing). 250 on the coarse level
-    scored the same on ``bench worldcup``, slower; fewer on the finest loses precision."""
-    max_observed_points: tuple[int, ...] = (150, 800)
+    most this many (zoomed views keep the full 0.5 m spacing). 100 or 250 on the coarse level
+    score the same on ``bench worldcup`` (within 0.15 %); fewer on the finest loses
+    precision."""
+    max_observed_points: tuple[int, ...] = (100, 800)
     """Observed edge pixels used at each level (evenly subsampled) for the backward term."""
     rank_points: tuple[int, int] = (300, 300)
     """Template points and observed edge pixels that rank candidates on the finest level

@@ -41,8 +41,8 @@ class TrackerConfig:
     """Tracking settings."""
 
     refine: RefineConfig = field(default_factory=lambda: RefineConfig(
-        schedule=((1, 2, 1, True),), polish_iterations=1, max_model_points=(150, 400),
-        max_observed_points=(150, 800)))
+        schedule=((1, 2, 1, True),), polish_iterations=1, max_model_points=(100, 400),
+        max_observed_points=(100, 800)))
     """Refinement from the previous frame: the finest level only."""
     center_frames: int = 25
     """Consecutive high-confidence frames of one camera before its centre is fixed (0: never
