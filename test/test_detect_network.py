@@ -193,3 +193,20 @@ def test_grey_share_turns_that_share_of_pool_frames_grey():
     assert np.array_equal(pool.big[..., 0], pool.big[..., 2])
     colour = FramePool(small_cfg(grey_share=0.0), prior, [0, 1])
     assert not np.array_equal(colour.big[..., 0], colour.big[..., 2])
+
+
+def test_network_weights_of_other_sports_are_registered(tmp_path, monkeypatch):
+    import shutil
+
+    import sportscal_core.detect as detect_mod
+    from sportscal_core.detect import available_detectors, load_detector, register_network_weights
+
+    monkeypatch.setattr(detect_mod, "_FACTORIES", dict(detect_mod._FACTORIES))
+
+    shutil.copy(DEFAULT_WEIGHTS, tmp_path / "detector_testsport.pt")
+    shutil.copy(DEFAULT_WEIGHTS, tmp_path / "detector_soccer.pt")  # soccer's stays "network"
+    assert register_network_weights(tmp_path) == ["network-testsport"]
+    assert "network-testsport" in available_detectors()
+    det = load_detector("network-testsport")
+    assert det.path == tmp_path / "detector_testsport.pt"
+    assert det.detect(np.zeros((72, 128, 3), np.uint8)).edges.shape == (72, 128)

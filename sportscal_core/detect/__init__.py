@@ -4,12 +4,16 @@
 (``name``, ``detect(image_bgr) -> Detection``) and validates its input with ``validate_image``.
 
 Detectors: ``"classical"`` (colour segmentation + ridge filter, no weights; see ``classical``),
-``"network"`` (two-stage U-Net, surface then markings, bundled weights; see ``network``).
-Others register themselves with ``register_detector(name, factory)``.
+``"network"`` (two-stage U-Net, surface then markings, the bundled soccer weights; see
+``network``) and ``"network-<sport>"`` for every other sport with bundled weights
+(``models/detector_<sport>.pt``). Others register themselves with
+``register_detector(name, factory)``.
 """
 from __future__ import annotations
 
 from collections.abc import Callable
+from functools import partial
+from pathlib import Path
 
 from .base import MAX_SIDE, MIN_HEIGHT, MIN_WIDTH, Detection, MarkingDetector, validate_image
 from .classical import ClassicalDetector, ClassicalParams
@@ -25,19 +29,38 @@ __all__ = [
     "available_detectors",
     "load_detector",
     "register_detector",
+    "register_network_weights",
     "validate_image",
 ]
 
 
 
-def _network_detector(**kwargs: object) -> MarkingDetector:
+_MODEL_DIR = Path(__file__).resolve().parents[1] / "models"
+
+
+def _network_detector(weights: str | Path | None = None, **kwargs: object) -> MarkingDetector:
     from .network import NetworkDetector  # torch is imported only when asked for
 
-    return NetworkDetector(**kwargs)  # type: ignore[arg-type]
+    return NetworkDetector(weights=weights, **kwargs)  # type: ignore[arg-type]
 
 
 _FACTORIES: dict[str, Callable[..., MarkingDetector]] = {"classical": ClassicalDetector,
                                                          "network": _network_detector}
+
+
+def register_network_weights(model_dir: str | Path) -> list[str]:
+    """Register ``network-<sport>`` for every ``detector_<sport>.pt`` in ``model_dir``
+    (soccer's is plain ``network``); returns the names registered."""
+    names = []
+    for path in sorted(Path(model_dir).glob("detector_*.pt")):
+        sport = path.stem.removeprefix("detector_")
+        if sport != "soccer":
+            names.append(f"network-{sport}")
+            _FACTORIES[names[-1]] = partial(_network_detector, path)
+    return names
+
+
+register_network_weights(_MODEL_DIR)
 
 
 def register_detector(name: str, factory: Callable[..., MarkingDetector]) -> None:
