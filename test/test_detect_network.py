@@ -210,3 +210,12 @@ def test_network_weights_of_other_sports_are_registered(tmp_path, monkeypatch):
     det = load_detector("network-testsport")
     assert det.path == tmp_path / "detector_testsport.pt"
     assert det.detect(np.zeros((72, 128, 3), np.uint8)).edges.shape == (72, 128)
+
+
+def test_threshold_recorded_with_the_weights_is_the_default(tmp_path):
+    out = tmp_path / "det.pt"
+    train_detector(out, small_cfg(steps=2, threshold=0.3), load_prior("worldcup"),
+                   progress=False)
+    assert NetworkDetector(weights=out).threshold == pytest.approx(0.3)
+    assert NetworkDetector(weights=out, threshold=0.6).threshold == pytest.approx(0.6)
+    assert NetworkDetector(weights=DEFAULT_WEIGHTS).threshold == pytest.approx(0.5)

@@ -21,6 +21,8 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--gan", action="store_true",
                    help="pix2pix loss for the markings: PatchGAN + 100 x L1 (default BCE)")
     p.add_argument("--save-every", type=int, default=100, help="checkpoint period, steps")
+    p.add_argument("--threshold", type=float, default=0.5,
+                   help="marking probability threshold stored with the weights (default 0.5)")
     p.set_defaults(run=run)
 
 
@@ -29,13 +31,15 @@ def run(args: argparse.Namespace) -> int:
 
     if args.steps < 1 or args.batch < 1:
         raise ValueError("--steps and --batch must be >= 1")
+    if not 0.0 < args.threshold < 1.0:
+        raise ValueError("--threshold must be in (0, 1)")
     if args.threads < 1 or args.pool < 1 or args.save_every < 1 or args.refresh_every < 0:
         raise ValueError("--threads, --pool and --save-every must be >= 1, --refresh-every >= 0")
     out, prior = training_setup(args)
     cfg = TrainConfig(sport=args.sport, prior=prior.name, steps=args.steps, batch=args.batch,
                       seed=args.seed, lr=args.lr, pool=args.pool,
                       refresh_every=args.refresh_every, gan=args.gan,
-                      save_every=args.save_every)
+                      save_every=args.save_every, threshold=args.threshold)
     log = (lambda m: print(m, file=sys.stderr)) if not args.quiet else None
     res = train_detector(out, cfg, prior, resume=args.resume, progress=not args.quiet, log=log)
     print(f"wrote {out}: {res.steps} steps x {args.batch} frames, final loss "

@@ -168,7 +168,8 @@ class NetworkDetector:
     Args:
         weights: weights file; default the bundled ``models/detector_soccer.pt``.
         model: a ``TwoStageNet`` to use instead of a file (tests, training checks).
-        threshold: marking probability threshold.
+        threshold: marking probability threshold; default the one recorded with the
+            weights (``meta["threshold"]``, ``train-detector --threshold``), else 0.5.
         threads: torch threads during ``detect`` (1: the nets are small enough that thread
             hand-offs cost more than they save on a shared CPU).
     """
@@ -176,12 +177,14 @@ class NetworkDetector:
     name = "network"
 
     def __init__(self, weights: str | Path | None = None, model: TwoStageNet | None = None,
-                 threshold: float = 0.5, threads: int = 1):
+                 threshold: float | None = None, threads: int = 1):
         if model is not None:
             self.net, self.meta, self.path = model.eval(), {}, None
         else:
             self.path = Path(weights) if weights is not None else DEFAULT_WEIGHTS
             self.net, self.meta = load_network(self.path)
+        if threshold is None:
+            threshold = float(self.meta.get("threshold", 0.5))
         if not 0.0 < threshold < 1.0:
             raise ValueError(f"threshold must be in (0, 1), got {threshold}")
         self.threshold = float(threshold)

@@ -57,6 +57,9 @@ class TrainConfig:
     pool: int = 300
     refresh_every: int = 10
     pos_weight: float = 3.0
+    threshold: float = 0.5
+    """Marking probability threshold recorded with the weights for detection (training does
+    not use it): thin lines (volleyball's 5 cm) keep the per-pixel probability below 0.5."""
     grey_share: float = 0.1
     """Share of frames turned to grey (mono cameras, ``mono8`` input) before training."""
     gan: bool = False
@@ -195,7 +198,8 @@ def _save_weights(out: Path, net: TwoStageNet, cfg: TrainConfig, step: int,
     blob = {"format": FORMAT, "config": net.config,
             "state_dict": {k: v.detach().clone() for k, v in net.state_dict().items()},
             "meta": {"sport": cfg.sport, "prior": cfg.prior, "steps": int(step),
-                     "batch": cfg.batch, "seed": cfg.seed, "gan": cfg.gan, **meta}}
+                     "batch": cfg.batch, "seed": cfg.seed, "gan": cfg.gan,
+                     "threshold": cfg.threshold, **meta}}
     tmp = out.with_name(out.name + ".tmp")
     torch.save(blob, tmp)
     tmp.replace(out)
@@ -231,7 +235,7 @@ def train_detector(out: str | Path, cfg: TrainConfig, prior: Any, resume: bool =
         ck = _load_checkpoint(ckpt)
         saved = dict(ck["train_config"])
         mine = asdict(cfg)
-        diff = [k for k in mine if k not in ("steps", "save_every")
+        diff = [k for k in mine if k not in ("steps", "save_every", "threshold")
                 and _norm(saved.get(k)) != _norm(mine[k])]
         if diff:
             raise ValueError(f"--resume: options differ from the checkpoint's: {', '.join(diff)}")
