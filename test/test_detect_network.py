@@ -219,3 +219,12 @@ def test_threshold_recorded_with_the_weights_is_the_default(tmp_path):
     assert NetworkDetector(weights=out).threshold == pytest.approx(0.3)
     assert NetworkDetector(weights=out, threshold=0.6).threshold == pytest.approx(0.6)
     assert NetworkDetector(weights=DEFAULT_WEIGHTS).threshold == pytest.approx(0.5)
+
+
+def test_bundled_volleyball_detector():
+    from sportscal_core.detect import load_detector
+
+    det = load_detector("network-volleyball")
+    assert det.path == DEFAULT_WEIGHTS.with_name("detector_volleyball.pt")
+    assert det.meta["sport"] == "volleyball" and det.threshold == pytest.approx(0.3)
+    assert det.path.stat().st_size < 20_000_000
