@@ -21,10 +21,10 @@ level) continue to finer levels. The residuals, their normal equations and the L
 compiled (:mod:`sportscal_core.alignment_kernel`); this module sets up the levels, the
 template model and the schedule. Two parametrisations share the residuals: the PTZ camera
 (log f, pan, tilt, roll, and in the stages that free it the centre; H stays physical) and,
-for a final polish at the finest level, a free 8-parameter compositional homography update. Homographies are H_field_to_image of the
-full-resolution frame in continuous pixel coordinates (pixel i covers [i, i+1), as the
-metrics and the principal point w/2 assume); each level works on a resized copy and scales H
-accordingly.
+for a final polish at the finest level, a free 8-parameter compositional homography update.
+Homographies are H_field_to_image of the full-resolution frame in continuous pixel
+coordinates (pixel i covers [i, i+1), as the metrics and the principal point w/2 assume);
+each level works on a resized copy and scales H accordingly.
 """
 from __future__ import annotations
 

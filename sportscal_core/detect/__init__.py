@@ -15,7 +15,8 @@ from collections.abc import Callable
 from functools import partial
 from pathlib import Path
 
-from .base import MAX_SIDE, MIN_HEIGHT, MIN_WIDTH, Detection, MarkingDetector, validate_image
+from .base import (MAX_SIDE, MIN_HEIGHT, MIN_WIDTH, MODEL_DIR, Detection, MarkingDetector,
+                   validate_image)
 from .classical import ClassicalDetector, ClassicalParams
 
 __all__ = [
@@ -33,9 +34,6 @@ __all__ = [
     "validate_image",
 ]
 
-
-
-_MODEL_DIR = Path(__file__).resolve().parents[1] / "models"
 
 
 def _network_detector(weights: str | Path | None = None, **kwargs: object) -> MarkingDetector:
@@ -60,7 +58,7 @@ def register_network_weights(model_dir: str | Path) -> list[str]:
     return names
 
 
-register_network_weights(_MODEL_DIR)
+register_network_weights(MODEL_DIR)
 
 
 def register_detector(name: str, factory: Callable[..., MarkingDetector]) -> None:

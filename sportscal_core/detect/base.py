@@ -18,6 +18,7 @@ with 64 x 36 <= (w, h) and w, h <= 8192.  Anything else (empty, tiny, huge, floa
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from pathlib import Path
 from typing import Protocol, runtime_checkable
 
 import numpy as np
@@ -26,6 +27,7 @@ __all__ = [
     "MIN_WIDTH",
     "MIN_HEIGHT",
     "MAX_SIDE",
+    "MODEL_DIR",
     "Detection",
     "MarkingDetector",
     "validate_image",
@@ -37,6 +39,8 @@ MIN_HEIGHT = 36
 """Smallest accepted image height, px."""
 MAX_SIDE = 8192
 """Largest accepted width or height, px."""
+MODEL_DIR = Path(__file__).resolve().parents[1] / "models"
+"""Bundled detector weights: ``detector_<sport>.pt``."""
 
 
 @dataclass(frozen=True, eq=False)

@@ -16,8 +16,10 @@ resolution but sees every pixel, and unfolds its logits back), then has down/up 
 marking net three, channels 8-16-32-64, 40 k parameters; the surface net five, 8-16-32-64-64-64,
 200 k parameters, to see the whole frame), 3x3 convolutions with batch norm and ReLU,
 bilinear upsampling and additive skips.  Weights (``sportscal train-detector``) are a plain
-dict of tensors and primitives, read only with ``torch.load(weights_only=True)``; the bundled soccer weights are
-``sportscal_core/models/detector_soccer.pt``.
+dict of tensors and primitives, read only with ``torch.load(weights_only=True)``; bundled:
+``sportscal_core/models/detector_soccer.pt`` (``"network"``) and
+``detector_<sport>.pt`` of other sports (``"network-<sport>"``), each recording its marking
+threshold.
 """
 from __future__ import annotations
 
@@ -32,13 +34,12 @@ import torch
 from torch import nn
 from torch.nn import functional as F
 
-from .base import Detection, validate_image
+from .base import MODEL_DIR, Detection, validate_image
 from ..torch_files import load_torch_dict
 
 __all__ = ["DEFAULT_WEIGHTS", "FORMAT", "NetworkConfig", "NetworkDetector", "TwoStageNet",
            "UNet", "frame_tensor", "load_network"]
 
-MODEL_DIR = Path(__file__).resolve().parents[1] / "models"
 DEFAULT_WEIGHTS = MODEL_DIR / "detector_soccer.pt"
 FORMAT = "sportscal-detector-v1"
 
