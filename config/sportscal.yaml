@@ -17,7 +17,8 @@
     diagnostics_period_s: 1.0
 
     # ---- detector
-    # Marking detector (sportscal_core.detect registry name).
+    # Marking detector (sportscal_core.detect registry name): classical, network (soccer
+    # weights) or network-<sport> (e.g. network-volleyball: use it for indoor volleyball).
     detector: classical
 
     # ---- calibrator
