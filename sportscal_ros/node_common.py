@@ -191,6 +191,11 @@ def run_node(make_node: Callable, args: Sequence[str] | None = None) -> int:
         executor.spin()
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
+    except Exception:
+        # a SIGINT/SIGTERM that shuts the context down while spin() sets up its next wait
+        # makes rclpy raise RCLError ("context is not valid"): that is a clean shutdown too
+        if rclpy.ok():
+            raise
     finally:
         if node is not None:
             try:
