@@ -88,6 +88,16 @@ def ptz_angles(rotation: np.ndarray, base_tilt=BASE_TILT_LEVEL) -> tuple[np.ndar
     return pan, tilt, roll
 
 
+def aim_points(pan, tilt, roll, center, base_tilt=BASE_TILT_LEVEL) -> np.ndarray:
+    """Where the optical axes of PTZ cameras meet the ground (field frame, m): (..., 2);
+    NaN for an axis level with or above the horizon. Angles in rad, centres (..., 3) m."""
+    axis = ptz_rotation(pan, tilt, roll, base_tilt)[..., 2, :]
+    c = np.asarray(center, dtype=np.float64)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        s = np.where(axis[..., 2] < 0, -c[..., 2] / axis[..., 2], np.nan)
+    return c[..., :2] + s[..., None] * axis[..., :2]
+
+
 def intrinsics(focal_length, image_size: ImageSize) -> np.ndarray:
     """K (..., 3, 3) for focal length(s) in px and the principal point at the image centre."""
     f = np.asarray(focal_length, dtype=np.float64)

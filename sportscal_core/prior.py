@@ -3,9 +3,12 @@
 A prior is a small YAML file (``sportscal_core/priors/NAME.yaml`` or any path) with keys
 ``sport``, ``image_size`` [w, h] px, ``center_mean_m`` / ``center_std_m`` [x, y, z] (field
 frame, metres), and ranges ``pan_deg``, ``tilt_deg``, ``roll_deg`` [lo, hi] (degrees, for
-people editing them) and ``focal_length_px`` [lo, hi]. In code every angle is radians.
-The camera pose engine samples centres from N(mean, std^2) and the rest uniformly (paper,
-Sec. IV-B).
+people editing them) and ``focal_length_px`` [lo, hi], and optionally ``view_region_m`` [x0, y0, x1, y1]: where a
+broadcast camera aims (the point its optical axis meets the ground). In code every angle is
+radians. The camera pose engine samples centres from N(mean, std^2) and the rest uniformly
+(paper, Sec. IV-B), redrawing cameras that aim outside the view region: the ranges alone
+also draw views a broadcast camera never shows (for the WorldCup ranges, 45 % of the draws
+aim off the pitch; 6 % of the 209 real frames do, by at most 35 m).
 """
 from __future__ import annotations
 
@@ -16,7 +19,7 @@ from pathlib import Path
 import numpy as np
 import yaml
 
-from .camera import CameraBatch, ImageSize
+from .camera import BASE_TILT_LEVEL, CameraBatch, ImageSize, aim_points
 
 PRIOR_DIR = Path(__file__).with_name("priors")
 DEFAULT_PRIOR = {"soccer": "worldcup", "volleyball": "volleyball", "basketball": "basketball",
@@ -24,6 +27,8 @@ DEFAULT_PRIOR = {"soccer": "worldcup", "volleyball": "volleyball", "basketball":
 """The bundled prior of each sport."""
 
 _RANGES = ("pan_deg", "tilt_deg", "roll_deg", "focal_length_px")
+_MAX_DRAW_ROUNDS = 100
+_RETRIES = 64
 
 
 @dataclass(frozen=True)
@@ -39,17 +44,51 @@ class VenuePrior:
     tilt_range: tuple[float, float]
     roll_range: tuple[float, float]
     focal_range: tuple[float, float]
+    view_region: tuple[float, float, float, float] | None = None
+    """(x0, y0, x1, y1) m: the ground box a camera aims into; None: anywhere."""
 
     def sample(self, n: int, seed: int = 0, center: np.ndarray | None = None) -> CameraBatch:
-        """N cameras drawn reproducibly from ``seed``; ``center`` (3,) pins every centre."""
+        """N cameras drawn reproducibly from ``seed``; ``center`` (3,) or (n, 3) pins the
+        centres. A camera that aims outside the view region is drawn again (a pinned centre
+        stays); ValueError if almost no draw aims inside it."""
         rng = np.random.default_rng(seed)
-        c = (np.broadcast_to(np.asarray(center, dtype=np.float64), (n, 3)).copy()
-             if center is not None else rng.normal(self.center_mean, self.center_std, (n, 3)))
-        return CameraBatch(focal_length=rng.uniform(*self.focal_range, n),
-                           pan=rng.uniform(*self.pan_range, n),
-                           tilt=rng.uniform(*self.tilt_range, n),
-                           roll=rng.uniform(*self.roll_range, n),
-                           center=c, image_size=self.image_size)
+
+        def centers(rows: np.ndarray, tries: int) -> np.ndarray:
+            if center is None:
+                return rng.normal(self.center_mean, self.center_std, (len(rows) * tries, 3))
+            pinned = np.broadcast_to(np.asarray(center, dtype=np.float64), (n, 3))
+            return np.repeat(pinned[rows], tries, axis=0)
+
+        a = np.empty((n, 7))
+        todo, tries = np.arange(n), 1  # tries per camera and round: 1, then more
+        for _ in range(_MAX_DRAW_ROUNDS):
+            k = len(todo) * tries
+            c = centers(todo, tries)
+            draws = np.column_stack([rng.uniform(*self.focal_range, k),
+                                     rng.uniform(*self.pan_range, k),
+                                     rng.uniform(*self.tilt_range, k),
+                                     rng.uniform(*self.roll_range, k),
+                                     c])
+            inside = self.aims_inside(draws).reshape(len(todo), tries)
+            hit = inside.any(axis=1)
+            first = inside.argmax(axis=1)[hit]
+            a[todo[hit]] = draws.reshape(len(todo), tries, 7)[hit, first]
+            todo, tries = todo[~hit], _RETRIES
+            if not len(todo):
+                return CameraBatch.from_array(a, self.image_size)
+        raise ValueError(f"prior {self.name!r}: too few draws aim into view_region_m "
+                         f"{self.view_region} (check it against the ranges)")
+
+    def aims_inside(self, cameras: np.ndarray) -> np.ndarray:
+        """(n,) bool: which cameras (n, 7: f, pan, tilt, roll, centre) aim into the view
+        region (all of them without one)."""
+        if self.view_region is None:
+            return np.ones(len(cameras), dtype=bool)
+        g = aim_points(cameras[:, 1], cameras[:, 2], cameras[:, 3], cameras[:, 4:7],
+                       BASE_TILT_LEVEL)
+        x0, y0, x1, y1 = self.view_region
+        with np.errstate(invalid="ignore"):
+            return (g[:, 0] >= x0) & (g[:, 0] <= x1) & (g[:, 1] >= y0) & (g[:, 1] <= y1)
 
     def to_dict(self) -> dict:
         """The YAML form (degrees for angles), e.g. to store with a database."""
@@ -59,7 +98,8 @@ class VenuePrior:
                 "pan_deg": np.degrees(self.pan_range).tolist(),
                 "tilt_deg": np.degrees(self.tilt_range).tolist(),
                 "roll_deg": np.degrees(self.roll_range).tolist(),
-                "focal_length_px": list(self.focal_range)}
+                "focal_length_px": list(self.focal_range),
+                **({"view_region_m": list(self.view_region)} if self.view_region else {})}
 
     @classmethod
     def from_dict(cls, d: dict, name: str) -> "VenuePrior":
@@ -87,9 +127,16 @@ class VenuePrior:
         std = vec3("center_std_m")
         if np.any(std < 0) or focal[0] <= 0:
             raise ValueError(f"prior {name!r}: std and focal length must be positive")
+        region = d.get("view_region_m")
+        if region is not None:
+            r = np.asarray(region, dtype=np.float64)
+            if r.shape != (4,) or not np.all(np.isfinite(r)) or r[0] >= r[2] or r[1] >= r[3]:
+                raise ValueError(f"prior {name!r}: view_region_m must be [x0, y0, x1, y1] "
+                                 f"with x0 < x1 and y0 < y1, got {region!r}")
+            region = tuple(float(v) for v in r)
         return cls(name, d["sport"], (size[0], size[1]), vec3("center_mean_m"), std,
                    tuple(np.radians(pan)), tuple(np.radians(tilt)), tuple(np.radians(roll)),
-                   focal)
+                   focal, region)
 
 
 def available_priors() -> tuple[str, ...]:

@@ -193,8 +193,9 @@ def one_thread():
 
 def test_tiny_training_lowers_loss_and_resumes(tmp_path, prior, template, one_thread):
     val = PairSampler(prior, template, augment=False).sample(64, np.random.default_rng(99))
+    # 30 steps from a near-collapsed start (all features alike) need the faster rate
     cfg = TrainConfig(steps=30, batch=16, seed=0, warmup_steps=3, checkpoint_every=10,
-                      val_pairs=16)
+                      val_pairs=16, lr=3e-3)
     torch.manual_seed(cfg.seed)
     before = _val_loss(SiameseBranch().eval(), val)
     out = tmp_path / "w.pt"

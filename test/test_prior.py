@@ -1,11 +1,14 @@
 """Venue priors: bundled files, sampling, validation."""
+import dataclasses
 import json
 from pathlib import Path
 
 import numpy as np
 import pytest
 
+from sportscal_core.camera import aim_points
 from sportscal_core.fields import available_sports
+from sportscal_core.metrics import load_worldcup_homographies
 from sportscal_core.prior import DEFAULT_PRIOR, VenuePrior, available_priors, load_prior
 
 WORLDCUP = Path(__file__).resolve().parents[1].parent / "shared" / "data" / "worldcup2014"
@@ -36,7 +39,7 @@ def test_worldcup_prior_matches_the_paper_and_the_data():
 
 
 def test_sampling_is_seeded_and_inside_the_ranges():
-    p = load_prior("worldcup")
+    p = dataclasses.replace(load_prior("worldcup"), view_region=None)
     a, b, c = p.sample(2000, seed=3), p.sample(2000, seed=3), p.sample(2000, seed=4)
     np.testing.assert_array_equal(a.as_array(), b.as_array())
     assert not np.array_equal(a.as_array(), c.as_array())
@@ -50,11 +53,47 @@ def test_sampling_is_seeded_and_inside_the_ranges():
     np.testing.assert_array_equal(pinned.center, np.tile([50.0, -40.0, 15.0], (10, 1)))
 
 
+def _aims(cams) -> np.ndarray:
+    return aim_points(cams.pan, cams.tilt, cams.roll, cams.center, cams.base_tilt)
+
+
+def test_cameras_aim_into_the_view_region():
+    p = load_prior("worldcup")
+    x0, y0, x1, y1 = p.view_region
+    free = _aims(dataclasses.replace(p, view_region=None).sample(2000, seed=3))
+    inside = (free[:, 0] >= x0) & (free[:, 0] <= x1) & (free[:, 1] >= y0) & (free[:, 1] <= y1)
+    assert 0.3 < inside.mean() < 0.8  # the ranges alone aim many views off the pitch
+    cams = p.sample(2000, seed=3)
+    g = _aims(cams)
+    assert np.all((g[:, 0] >= x0) & (g[:, 0] <= x1) & (g[:, 1] >= y0) & (g[:, 1] <= y1))
+    np.testing.assert_array_equal(cams.as_array(), p.sample(2000, seed=3).as_array())
+    assert np.all(np.abs(cams.center.mean(0) - p.center_mean) < [0.5, 3.0, 0.5])
+    centers = np.tile([52.0, -45.0, 17.0], (50, 1)) + np.linspace(0, 5, 50)[:, None]
+    np.testing.assert_array_equal(p.sample(50, seed=1, center=centers).center, centers)
+
+
+def test_worldcup_view_region_holds_the_real_views():
+    f = WORLDCUP / "train_val_homographies.json"
+    if not f.is_file():
+        pytest.skip("no WorldCup data")
+    x0, y0, x1, y1 = load_prior("worldcup").view_region
+    for h in load_worldcup_homographies(f).values():
+        g = np.linalg.solve(h, [640.0, 360.0, 1.0])  # the image centre on the ground
+        assert x0 < g[0] / g[2] < x1 and y0 < g[1] / g[2] < y1
+
+
+def test_a_region_no_camera_can_aim_into_is_refused():
+    p = dataclasses.replace(load_prior("worldcup"), view_region=(0.0, -80.0, 10.0, -70.0))
+    with pytest.raises(ValueError, match="view_region_m"):
+        p.sample(10, seed=0, center=[52.0, -45.0, 17.0])
+
+
 def test_round_trip_through_dict_and_yaml_file(tmp_path):
     p = load_prior("volleyball")
     q = VenuePrior.from_dict(p.to_dict(), "copy")
     np.testing.assert_allclose(q.center_mean, p.center_mean)
     np.testing.assert_allclose(q.pan_range, p.pan_range)
+    assert q.view_region == p.view_region is not None
     f = tmp_path / "venue.yaml"
     f.write_text((Path(__file__).resolve().parents[1] / "sportscal_core/priors/volleyball.yaml")
                  .read_text())
@@ -66,6 +105,9 @@ def test_round_trip_through_dict_and_yaml_file(tmp_path):
     ("[1, 2]", "mapping"),
     ("sport: soccer\nimage_size: [0, 720]\n", "image_size"),
     ("a: [unclosed", "cannot read"),
+    ("sport: soccer\nimage_size: [1280, 720]\npan_deg: [-1, 1]\ntilt_deg: [-9, -5]\n"
+     "roll_deg: [0, 0]\nfocal_length_px: [900, 5000]\ncenter_mean_m: [0, 0, 9]\n"
+     "center_std_m: [1, 1, 1]\nview_region_m: [5, 0, 1, 9]\n", "view_region_m"),
 ])
 def test_bad_prior_files_are_refused_with_the_path(tmp_path, text, match):
     f = tmp_path / "bad.yaml"

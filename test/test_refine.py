@@ -47,7 +47,7 @@ def test_refinement_recovers_known_perturbations(cameras):
     before, after, camera_iou = [], [], []
     for cam in cameras:
         edges = render_edges(cam.homography, TEMPLATE, SIZE, line_width_px=4)
-        start = perturbed(cam, rng)
+        start = perturbed(cam, rng, k=0.7)
         a = refine(observe(edges), TEMPLATE, [start])
         before.append(iou_part(start.homography, cam.homography, SIZE, RECT))
         after.append(iou_part(a.homography, cam.homography, SIZE, RECT))

@@ -36,16 +36,16 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 def displaced_cameras(prior, n: int, max_distance: float, seed: int):
     """Test cameras from the prior with centres at mean + d, |d| ~ U(0, max), random
-    direction (kept above the ground); returns (cameras, |d|)."""
+    direction (kept above the ground), each aiming into the prior's view region from its
+    own centre; returns (cameras, |d|)."""
     rng = np.random.default_rng(seed)
-    cams = prior.sample(n, seed=seed + 1)
     direction = rng.normal(size=(n, 3))
     direction /= np.linalg.norm(direction, axis=1, keepdims=True)
     dist = rng.uniform(0, max_distance, n)
     center = prior.center_mean + direction * dist[:, None]
     center[:, 2] = np.maximum(center[:, 2], 2.0)
-    return dataclasses.replace(cams, center=center), np.linalg.norm(center - prior.center_mean,
-                                                                     axis=1)
+    return prior.sample(n, seed=seed + 1, center=center), np.linalg.norm(
+        center - prior.center_mean, axis=1)
 
 
 def run(args: argparse.Namespace) -> int:

@@ -9,3 +9,6 @@ pan_deg: [-55.0, 55.0]
 tilt_deg: [-35.0, -10.0]
 roll_deg: [-0.5, 0.5]
 focal_length_px: [800.0, 4000.0]
+# Where the camera aims (optical axis on the ground): the rink plus 2 m, as a broadcast
+#   camera keeps the play in view (assumed: no real footage of this sport is bundled).
+view_region_m: [-2.0, -2.0, 62.0, 32.0]

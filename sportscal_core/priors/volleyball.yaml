@@ -10,3 +10,6 @@ pan_deg: [-45.0, 45.0]
 tilt_deg: [-35.0, -12.0]
 roll_deg: [-0.5, 0.5]
 focal_length_px: [800.0, 3500.0]
+# Where the camera aims (optical axis on the ground): the court plus 2 m, as a broadcast
+#   camera keeps the play in view (assumed: no real footage of this sport is bundled).
+view_region_m: [-2.0, -2.0, 20.0, 11.0]

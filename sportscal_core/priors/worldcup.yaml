@@ -13,3 +13,7 @@ pan_deg: [-45.0, 45.0]
 tilt_deg: [-17.0, -5.0]
 roll_deg: [-0.5, 0.5]
 focal_length_px: [1000.0, 6000.0]
+# Where the camera aims (optical axis on the ground): the 209 ground-truth views aim at
+#   x -9.0..139.8, y 16.3..72.3 m; this box adds 5 m. The ranges alone aim 45 % of draws
+#   off the pitch (mostly tilts beyond the far touchline).
+view_region_m: [-14.0, 11.0, 145.0, 77.0]
