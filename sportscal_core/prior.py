@@ -12,6 +12,7 @@ aim off the pitch; 6 % of the 209 real frames do, by at most 35 m).
 """
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 from functools import lru_cache
 from pathlib import Path
@@ -47,15 +48,20 @@ class VenuePrior:
     view_region: tuple[float, float, float, float] | None = None
     """(x0, y0, x1, y1) m: the ground box a camera aims into; None: anywhere."""
 
-    def sample(self, n: int, seed: int = 0, center: np.ndarray | None = None) -> CameraBatch:
-        """N cameras drawn reproducibly from ``seed``; ``center`` (3,) or (n, 3) pins the
-        centres. A camera that aims outside the view region is drawn again (a pinned centre
-        stays); ValueError if almost no draw aims inside it."""
+    def sample(self, n: int, seed: int = 0,
+               center: np.ndarray | Callable[[np.random.Generator, int], np.ndarray] | None
+               = None) -> CameraBatch:
+        """N cameras drawn reproducibly from ``seed``. ``center``: None draws centres from
+        the prior's normal, (3,) or (n, 3) pins them, a function (rng, k) -> (k, 3) draws
+        them its own way. A camera that aims outside the view region is drawn again (a
+        pinned centre stays); ValueError if almost no draw aims inside it."""
         rng = np.random.default_rng(seed)
 
         def centers(rows: np.ndarray, tries: int) -> np.ndarray:
             if center is None:
                 return rng.normal(self.center_mean, self.center_std, (len(rows) * tries, 3))
+            if callable(center):
+                return center(rng, len(rows) * tries)
             pinned = np.broadcast_to(np.asarray(center, dtype=np.float64), (n, 3))
             return np.repeat(pinned[rows], tries, axis=0)
 

@@ -37,15 +37,16 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 def displaced_cameras(prior, n: int, max_distance: float, seed: int):
     """Test cameras from the prior with centres at mean + d, |d| ~ U(0, max), random
     direction (kept above the ground), each aiming into the prior's view region from its
-    own centre; returns (cameras, |d|)."""
-    rng = np.random.default_rng(seed)
-    direction = rng.normal(size=(n, 3))
-    direction /= np.linalg.norm(direction, axis=1, keepdims=True)
-    dist = rng.uniform(0, max_distance, n)
-    center = prior.center_mean + direction * dist[:, None]
-    center[:, 2] = np.maximum(center[:, 2], 2.0)
-    return prior.sample(n, seed=seed + 1, center=center), np.linalg.norm(
-        center - prior.center_mean, axis=1)
+    own centre (a centre it cannot aim from is drawn again); returns (cameras, |d|)."""
+    def displaced(rng: np.random.Generator, k: int) -> np.ndarray:
+        direction = rng.normal(size=(k, 3))
+        direction /= np.linalg.norm(direction, axis=1, keepdims=True)
+        center = prior.center_mean + direction * rng.uniform(0, max_distance, k)[:, None]
+        center[:, 2] = np.maximum(center[:, 2], 2.0)
+        return center
+
+    cams = prior.sample(n, seed=seed, center=displaced)
+    return cams, np.linalg.norm(cams.center - prior.center_mean, axis=1)
 
 
 def run(args: argparse.Namespace) -> int:
