@@ -78,6 +78,11 @@ class Calibrator:
         self.detector = detector
         self.sport = database.sport
         self._cameras = database.camera_batch()
+        # a database whose poses share one centre gets the single-centre schedule
+        one_center = np.ptp(self._cameras.center, axis=0).max() < 1e-6
+        self.refine_config = (replace(config.refine,
+                                      schedule=config.refine.single_center_schedule)
+                              if one_center else config.refine)
 
     def warm_up(self) -> None:
         """Calibrate one frame rendered from the database's first pose: compiles the
@@ -134,7 +139,7 @@ class Calibrator:
         cams = self.candidates(levels.resized(self.feature.input_size),
                                (edges.shape[1], edges.shape[0]))
         t1 = time.perf_counter()
-        return refine(levels, self.template, cams, self.config.refine), 1e3 * (t1 - t0)
+        return refine(levels, self.template, cams, self.refine_config), 1e3 * (t1 - t0)
 
     def calibrate(self, edges: np.ndarray) -> CameraEstimate:
         """Calibrate one edge image (uint8, white markings on black, any size of the

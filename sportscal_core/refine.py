@@ -57,14 +57,19 @@ class RefineConfig:
     truncation_px: tuple[float, ...] = (160.0, 48.0)
     """Distance truncation of each level, px of a 1280-wide frame: wide on coarse levels for
     a wide basin, the paper's 30-50 px on the finest."""
-    schedule: tuple[tuple[int, int, int, bool], ...] = ((0, 3, 4, True), (0, 4, 2, True),
+    schedule: tuple[tuple[int, int, int, bool], ...] = ((0, 3, 4, False), (0, 4, 2, False),
                                                          (1, 5, 1, True))
     """Camera stages (level index, most LM iterations, candidates kept after it, centre
-    free): every start is refined briefly on the coarsest level, the best few further, the
-    best on the finer level. The centre is free throughout: a camera 10 m from the
-    database's centre needs it from the first stage (``bench synthetic`` at 9-10 m: 91.2 %
-    IoU_part, 86 % with the centre fixed on the coarse level; WorldCup corrupted edges
-    98.2 % against 97.9 %)."""
+    free): every start is refined briefly on the coarsest level with its centre fixed, the
+    best few further, the best on the finer level with its centre free. For starts whose
+    centres were drawn from the venue prior: a free centre on the blurred coarse level
+    drifts from good starts (WorldCup-prior test frames, corrupted edges, 100k database:
+    8 wrong trusted poses of 388 against 3)."""
+    single_center_schedule: tuple[tuple[int, int, int, bool], ...] = (
+        (0, 3, 4, True), (0, 4, 2, True), (1, 5, 1, True))
+    """The stages for starts that all share one centre (a database built at one camera
+    position): nothing says how far the real camera is from it, so the centre is free from
+    the first stage (``bench synthetic`` at 9-10 m: 91.2 % IoU_part against 86 %)."""
     polish_iterations: int = 3
     """8-parameter homography iterations at the finest level (0: camera only)."""
     polish_max_area_change: float = 4.0

@@ -1,5 +1,6 @@
 """The calibrator end to end on a small database: accuracy on synthetic frames, honest
 refusals, the JSON schema, and the `sportscal calibrate` command."""
+import dataclasses
 import json
 import subprocess
 import sys
@@ -62,6 +63,15 @@ def test_calibrates_synthetic_frames(calibrator):
     assert np.mean(oks) > 0.7
     # trusted answers are right
     assert all(i > 0.85 for i, ok in zip(ious, oks) if ok)
+
+
+def test_a_database_at_one_centre_frees_the_centre_from_the_first_stage(calibrator):
+    assert calibrator.refine_config == calibrator.config.refine  # centres drawn from the prior
+    prior = load_prior("worldcup")
+    one = build_database(load_feature("hog"), dataclasses.replace(prior, center_std=np.zeros(3)),
+                         TEMPLATE, n=50, seed=1, progress=False)
+    cfg = Calibrator(one, one.load_feature(), TEMPLATE).refine_config
+    assert cfg.schedule == cfg.single_center_schedule and cfg.schedule[0][3]
 
 
 def test_no_field_is_refused_not_guessed(calibrator):
