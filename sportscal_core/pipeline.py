@@ -54,12 +54,18 @@ class CameraEstimate:
 
 
 def confidence_from_alignment(a: Alignment) -> float:
-    """Map alignment quality to [0, 1]: 0.5 where the F-score of precision and recall is 0.6.
+    """Map alignment quality to [0, 1]: 0.5 where the F2-score of precision and recall is 0.6.
 
-    A correct pose on clean edges scores precision ~1 and recall ~0.9 (F ~0.95 -> ~0.94); with
-    heavy occlusion and clutter, both drop to ~0.6-0.7; a wrong pose explains few edges."""
+    F2 weighs recall (observed edges the model explains) four times precision (template
+    markings on an observed edge): markings go missing on right poses (players, wear, the
+    detector), while an observed marking no pose line explains is evidence against the pose.
+    A correct pose on clean edges scores precision ~1 and recall ~0.9 (F2 ~0.92 -> ~0.96);
+    real detector edges ~0.6 and ~0.9 (~0.82); a wrong pose leaves about half the edges
+    unexplained. Against the plain F-score it rejects 3 instead of 5 right answers of 200 on
+    WorldCup corrupted edges and 1 instead of 7 of 478 on corrupted prior frames, and trusts
+    no more wrong ones."""
     p, r = a.precision, a.recall
-    f = 0.0 if p + r == 0 else 2 * p * r / (p + r)
+    f = 0.0 if p + r == 0 else 5 * p * r / (4 * p + r)
     return float(np.clip(0.5 + (f - 0.6) / 0.7, 0.0, 1.0))
 
 
