@@ -77,8 +77,9 @@ def run(args: argparse.Namespace) -> int:
     r = np.array(rows, dtype=np.float64)
     d, info, ret, ref, ok = r.T
     info, ok = info > 0, ok > 0
-    print(f"test cameras: {len(r)} ({info.sum()} informative), |d| uniform in 0..."
-          f"{args.max_distance:g} m; IoU_part in % as mean / median / std")
+    print(f"test cameras: {len(r)} ({info.sum()} informative), |d| drawn uniform in 0..."
+          f"{args.max_distance:g} m (again where the camera cannot aim into the view region);"
+          f" IoU_part in % as mean / median / std")
     print(f"{'|d| m':>7} {'n':>4} {'retrieval (all)':>23} {'refined (all)':>23} "
           f"{'refined (informative)':>23} {'ok %':>6}")
     edges_bins = np.arange(0, np.ceil(args.max_distance) + 1)
