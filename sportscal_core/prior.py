@@ -2,13 +2,14 @@
 
 A prior is a small YAML file (``sportscal_core/priors/NAME.yaml`` or any path) with keys
 ``sport``, ``image_size`` [w, h] px, ``center_mean_m`` / ``center_std_m`` [x, y, z] (field
-frame, metres), and ranges ``pan_deg``, ``tilt_deg``, ``roll_deg`` [lo, hi] (degrees, for
-people editing them) and ``focal_length_px`` [lo, hi], and optionally ``view_region_m`` [x0, y0, x1, y1]: where a
-broadcast camera aims (the point its optical axis meets the ground). In code every angle is
-radians. The camera pose engine samples centres from N(mean, std^2) and the rest uniformly
-(paper, Sec. IV-B), redrawing cameras that aim outside the view region: the ranges alone
-also draw views a broadcast camera never shows (for the WorldCup ranges, 45 % of the draws
-aim off the pitch; 6 % of the 209 real frames do, by at most 35 m).
+frame, metres), ranges ``pan_deg``, ``tilt_deg``, ``roll_deg`` [lo, hi] (degrees, for people
+editing them) and ``focal_length_px`` [lo, hi], and optionally ``view_region_m``
+[x0, y0, x1, y1]: where a broadcast camera aims (the point its optical axis meets the
+ground). In code every angle is radians. The camera pose engine samples centres from
+N(mean, std^2) and the rest uniformly (paper, Sec. IV-B), drawing again cameras that aim
+outside the view region: the ranges alone also draw views a broadcast camera never shows
+(45 % of the WorldCup ranges' draws aim off the pitch; 6 % of the 209 real frames do, by at
+most 35 m).
 """
 from __future__ import annotations
 
