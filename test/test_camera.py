@@ -6,9 +6,10 @@ import cv2
 import numpy as np
 import pytest
 
-from sportscal_core.camera import (CameraBatch, PTZCamera, apply_homography, front_of_camera,
-                                   homographies, ptz_angles, ptz_rotation)
+from sportscal_core.camera import (CameraBatch, PTZCamera, aim_points, apply_homography,
+                                   front_of_camera, homographies, ptz_angles, ptz_rotation)
 from sportscal_core.camera_fit import decompose_homography, fit_camera, normalize_homography
+from sportscal_core.prior import load_prior
 
 WORLDCUP = Path(__file__).resolve().parents[1].parent / "shared" / "data" / "worldcup2014"
 SIZE = (1280, 720)
@@ -196,3 +197,15 @@ def test_best_fit_cameras_of_the_worldcup_ground_truth(worldcup_cameras):
         centers.append(cam.center)
     assert np.mean(ious) >= 0.985 and np.min(ious) > 0.9
     np.testing.assert_allclose(np.mean(centers, 0), [52.4, -45.2, 16.8], atol=1.5)
+
+
+def test_aim_points_is_where_the_image_centre_meets_the_ground():
+    cams = load_prior("worldcup").sample(50, seed=2)
+    g = aim_points(cams.pan, cams.tilt, cams.roll, cams.center)
+    for i in range(len(cams)):
+        q = np.linalg.solve(cams[i].homography, [640.0, 360.0, 1.0])  # image centre -> field
+        np.testing.assert_allclose(g[i], q[:2] / q[2], atol=1e-6)
+    # looking down 45 deg along +Y from 10 m up, 10 m before the origin: aims at the origin
+    np.testing.assert_allclose(aim_points(0.0, -np.pi / 4, 0.0, [0.0, -10.0, 10.0]), [0, 0],
+                               atol=1e-9)
+    assert np.isnan(aim_points(0.0, 0.1, 0.0, [0.0, -10.0, 10.0])).all()  # above the horizon
