@@ -259,11 +259,16 @@ class CameraBatch:
         return PTZCamera(float(self.focal_length[i]), float(self.pan[i]), float(self.tilt[i]),
                          self.center[i], self.image_size, float(self.roll[i]), self.base_tilt)
 
+    def scaled(self, image_size: ImageSize) -> "CameraBatch":
+        """The same cameras for a resized image (focal length scales with the width)."""
+        return replace(self, focal_length=self.focal_length * image_size[0] / self.image_size[0],
+                       image_size=image_size)
+
     def homographies(self, image_size: ImageSize | None = None) -> np.ndarray:
         """H_field_to_image (N, 3, 3), optionally for a resized image (f scales with width)."""
-        size = image_size or self.image_size
-        f = self.focal_length * size[0] / self.image_size[0]
-        return homographies(f, self.pan, self.tilt, self.roll, self.center, size, self.base_tilt)
+        c = self.scaled(image_size) if image_size else self
+        return homographies(c.focal_length, c.pan, c.tilt, c.roll, c.center, c.image_size,
+                            c.base_tilt)
 
     def as_array(self) -> np.ndarray:
         """(N, 7) float64 columns :attr:`PARAMETERS`."""

@@ -101,9 +101,8 @@ class Calibrator:
     def candidates(self, edges: np.ndarray, image_size: tuple[int, int]) -> CameraBatch:
         """Retrieved cameras (nearest first), scaled to ``image_size``."""
         idx, _ = self.database.query(self.feature.embed(edges), self.config.top_k)
-        a = self.database.cameras[idx[0]]
-        a[:, 0] *= image_size[0] / self.database.image_size[0]
-        return CameraBatch.from_array(a, image_size, self._cameras.base_tilt)
+        return CameraBatch.from_array(self.database.cameras[idx[0]], self.database.image_size,
+                                      self._cameras.base_tilt).scaled(image_size)
 
     def check_edges(self, edges: np.ndarray) -> None:
         """Raise ValueError for input that is not an edge image of the database's aspect."""

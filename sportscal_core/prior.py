@@ -57,14 +57,15 @@ class VenuePrior:
         them its own way. A camera that aims outside the view region is drawn again (a
         pinned centre stays); ValueError if almost no draw aims inside it."""
         rng = np.random.default_rng(seed)
+        pinned = (None if center is None or callable(center)
+                  else np.broadcast_to(np.asarray(center, dtype=np.float64), (n, 3)))
 
         def centers(rows: np.ndarray, tries: int) -> np.ndarray:
-            if center is None:
-                return rng.normal(self.center_mean, self.center_std, (len(rows) * tries, 3))
+            if pinned is not None:
+                return np.repeat(pinned[rows], tries, axis=0)
             if callable(center):
                 return center(rng, len(rows) * tries)
-            pinned = np.broadcast_to(np.asarray(center, dtype=np.float64), (n, 3))
-            return np.repeat(pinned[rows], tries, axis=0)
+            return rng.normal(self.center_mean, self.center_std, (len(rows) * tries, 3))
 
         a = np.empty((n, 7))
         todo, tries = np.arange(n), 1  # tries per camera and round: 1, then more
