@@ -29,8 +29,10 @@
     # Feature-pose database (.npz from `sportscal build-db`); "" = the sport's cached default
     # database (built once on first use: 100k poses, minutes).
     database: ""
-    # Feature of the default database: deep (bundled siamese network) or hog.
-    feature: deep
+    # Feature of the default database: deep (bundled siamese network), hog, hog-pca (HOG with
+    # the bundled PCA projection) or a weights path; "" = the sport's (DEFAULT_FEATURE: deep
+    # for soccer and basketball, hog-pca for ice hockey, tennis and volleyball).
+    feature: ""
     # Frames below this alignment confidence (0..1) publish no pose.
     confidence_threshold: 0.5
     # Database neighbours refined per frame when relocalising (1..256).

@@ -20,8 +20,9 @@ class CalibratorSetup:
     """Venue prior name or YAML (default: the sport's); used when building a database."""
     database: str | None = None
     """Database file; None: the sport's cached default (built on first use)."""
-    feature: str = "deep"
-    """Feature for the default database (a given database records its own)."""
+    feature: str | None = None
+    """Feature for the default database (None: the sport's; a given database records its
+    own)."""
     detector: str | None = "classical"
     """Marking detector for RGB frames; None for edge images only."""
     config: CalibratorConfig = CalibratorConfig()

@@ -206,7 +206,7 @@ def _resolve(feature: EdgeFeature | str, prior: VenuePrior | str | None, templat
             prior = DEFAULT_PRIOR.get(sport, sport)
         prior = load_prior(prior)
     sport = sport or prior.sport
-    if isinstance(feature, (str, Path)):
+    if feature is None or isinstance(feature, (str, Path)):
         feature = load_feature(feature, sport)
     if template is None or isinstance(template, str):
         template = load_template(template or prior.sport)
@@ -276,7 +276,7 @@ def _prior_tag(prior: VenuePrior) -> str:
     return f"{prior.name}-{digest[:8]}"
 
 
-def default_database_path(sport: str, feature: EdgeFeature | str = "deep",
+def default_database_path(sport: str, feature: EdgeFeature | str | None = None,
                           size: int = 100_000, seed: int = 0,
                           prior: VenuePrior | str | None = None) -> Path:
     """Cache file of the default database of ``sport`` (prior: the sport's bundled one)."""
@@ -285,7 +285,7 @@ def default_database_path(sport: str, feature: EdgeFeature | str = "deep",
     return default_cache_dir() / name
 
 
-def load_or_build_default(sport: str, feature: EdgeFeature | str = "deep",
+def load_or_build_default(sport: str, feature: EdgeFeature | str | None = None,
                           size: int = 100_000, progress: bool = True, seed: int = 0,
                           prior: VenuePrior | str | None = None) -> FeatureDatabase:
     """The cached default database of ``sport``; built (once, with a message) when missing.

@@ -37,6 +37,7 @@ from sensor_msgs.msg import CameraInfo, CompressedImage, Image, JointState
 from std_msgs.msg import Float64MultiArray
 
 from sportscal_core.calibrator_setup import CalibratorSetup
+from sportscal_core.features import default_feature
 from sportscal_core.pipeline import CalibratorConfig
 from sportscal_core.track import Tracker
 from sportscal_ros.conversions import (camera_info_msg, copy_header, diagnostic_array,
@@ -68,8 +69,10 @@ class CalibratorNode(Node):
         self.database = declare(self, "database", "",
                                 "feature-pose database (.npz); empty: the sport's cached "
                                 "default, built on first use (minutes)", read_only=True)
-        self.feature = declare(self, "feature", "deep",
-                               "edge feature of the default database (deep or hog; a given "
+        self.feature = declare(self, "feature", "",
+                               "edge feature of the default database (deep, hog, hog-pca or "
+                               "a weights path; empty: the sport's, deep for soccer and "
+                               "basketball, hog-pca for the others; a given "
                                "database records its own)", read_only=True)
         threshold = declare(self, "confidence_threshold", 0.5,
                             "frames whose alignment confidence is below this are not "
@@ -91,11 +94,12 @@ class CalibratorNode(Node):
                               "period of /diagnostics messages (s)", low=0.1, high=60.0)
 
         setup = CalibratorSetup(sport=self.sport, prior=self.prior or None,
-                                database=self.database or None, feature=self.feature,
+                                database=self.database or None, feature=self.feature or None,
                                 detector=None,
                                 config=CalibratorConfig(top_k=top_k,
                                                         confidence_threshold=threshold))
-        what = self.database or f"the default {self.sport} database ({self.feature})"
+        what = self.database or (f"the default {self.sport} database "
+                                 f"({self.feature or default_feature(self.sport)})")
         self.get_logger().info(f"loading {what} ...")
         try:
             setup.check()

@@ -1,8 +1,8 @@
 """``sportscal-main-job``: the bundled soccer bag through the ROS nodes, end to end.
 
 1. the database: ``--database`` / ``$SPORTSCAL_DATABASE``, else the calibrator's default
-   (``sport``/``feature``/``prior`` of the parameter file; built once into the cache on first
-   use, which takes minutes; ``feature: deep`` falls back to ``hog`` when the bundled siamese
+   (``sport``/``feature``/``prior`` of the parameter file, an empty feature meaning the sport's
+   default; built once into the cache on first use, which takes minutes; ``deep`` falls back to ``hog`` when the bundled siamese
    weights are missing, with a warning);
 2. ``detector`` and ``calibrator`` (the venv's console scripts) as two processes in namespace
    ``/camera`` with ``config/sportscal.yaml`` and ``compressed:=true``;
@@ -80,10 +80,10 @@ def resolve_database(args, params: dict) -> tuple[str, str | None]:
             raise SystemExit(f"main_job: error: no such database: {given}")
         return str(Path(given).resolve()), None
     from sportscal_core.database import default_database_path, load_or_build_default
-    from sportscal_core.features import load_feature
+    from sportscal_core.features import default_feature, load_feature
     sport = params.get("sport", "soccer")
     prior = params.get("prior") or None
-    feature = args.feature or params.get("feature", "deep")
+    feature = args.feature or params.get("feature") or default_feature(sport)
     override = args.feature
     try:
         load_feature(feature, sport)

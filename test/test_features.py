@@ -10,8 +10,10 @@ from torch import nn
 
 from sportscal_core.camera import CameraBatch
 from sportscal_core.engine import render_edges
-from sportscal_core.features import (EdgeFeature, HogFeature, SiameseBranch, SiameseFeature,
-                                     bundled_weights, load_feature, load_siamese, save_siamese)
+from sportscal_core.features import (DEFAULT_FEATURE, EdgeFeature, HogFeature, SiameseBranch,
+                                     SiameseFeature, bundled_projection, bundled_weights,
+                                     fit_pca, load_feature, load_pca, load_siamese, save_pca,
+                                     save_siamese)
 from sportscal_core.features.training import (PairSampler, TrainConfig, augment_edges,
                                               checkpoint_path, contrastive_loss, similar,
                                               train_siamese)
@@ -266,6 +268,48 @@ def test_hog_shape_norm_and_locality(prior, template):
         0.7 * _mean_sq_dist(hog, base, far, template)
     assert load_feature(hog.describe()).describe() == hog.describe()
     assert load_feature("hog").dim == hog.dim
+
+
+def test_pca_fit_save_load_and_locality(tmp_path, prior, template):
+    hog = HogFeature()
+    pca = fit_pca(hog, prior, template, samples=300, dim=24, seed=2, progress=False)
+    assert isinstance(pca, EdgeFeature) and pca.name == "hog-pca" and pca.dim == 24
+    assert 0.3 < pca.metadata["explained_variance"] < 1.0
+    path = save_pca(tmp_path / "p.npz", pca)
+    loaded = load_pca(path, hog)
+    base, near, far = _near_far(prior)
+    imgs = _render(base, template)
+    f = loaded.embed(imgs)
+    np.testing.assert_allclose(f, pca.embed(imgs), atol=2e-3)  # float16 basis on disk
+    np.testing.assert_allclose(np.linalg.norm(f, axis=1), 1.0, atol=1e-5)
+    assert _mean_sq_dist(loaded, base, near, template) < \
+        0.5 * _mean_sq_dist(loaded, base, far, template)
+    again = load_feature(loaded.describe())
+    assert again.describe() == loaded.describe()
+    # a projection fitted on another HOG, or a changed file, is refused
+    with pytest.raises(ValueError, match="fitted on"):
+        load_pca(path, HogFeature(truncation_px=5.0))
+    info = dict(loaded.describe(), sha256="0" * 64)
+    with pytest.raises(ValueError, match="differ"):
+        load_feature(info)
+    (tmp_path / "bad.npz").write_bytes(b"not a projection")
+    with pytest.raises(ValueError, match="not a sportscal PCA projection"):
+        load_pca(tmp_path / "bad.npz", hog)
+    with pytest.raises(FileNotFoundError):
+        load_pca(tmp_path / "missing.npz", hog)
+
+
+def test_each_sport_default_feature_is_bundled():
+    for sport, name in DEFAULT_FEATURE.items():
+        feature = load_feature(None, sport)
+        assert feature.name == name
+        if name == "hog-pca":
+            path = bundled_projection(sport)
+            assert path.stat().st_size < 1_200_000
+            assert feature.describe()["projection"] == f"bundled:{path.name}"
+            assert feature.metadata["sport"] == sport and feature.dim == 128
+    with pytest.raises(ValueError, match="fit-pca"):
+        load_feature("hog-pca", "soccer")
 
 
 # --------------------------------------------------------------------------- bundled weights

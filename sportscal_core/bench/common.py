@@ -20,7 +20,7 @@ EDGE_WIDTH_PX = 4
 
 def add_common_arguments(p: argparse.ArgumentParser) -> None:
     """--sport, --feature, --seed and --out options shared by the accuracy benches."""
-    p.add_argument("--feature", default="deep", help="deep | hog | weights.pt")
+    p.add_argument("--feature", help="deep | hog | hog-pca | weights.pt (default: the sport's)")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--out", default="results/bench", help="folder for plots and tables")
 

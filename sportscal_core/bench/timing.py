@@ -18,7 +18,7 @@ from .common import synthetic_edges, timing_table
 def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--sport", default="soccer", choices=available_sports())
     p.add_argument("--database", help="database file (default: the sport's default)")
-    p.add_argument("--feature", default="deep", help="feature of the default database")
+    p.add_argument("--feature", help="feature of the default database (default: the sport's)")
     p.add_argument("--n", type=int, default=200, help="frames (default 200)")
     p.add_argument("--seed", type=int, default=123)
 

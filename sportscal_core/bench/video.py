@@ -29,7 +29,7 @@ FPS = 25.0
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--database", help="database file (default: the soccer default)")
-    p.add_argument("--feature", default="deep", help="feature of the default database")
+    p.add_argument("--feature", help="feature of the default database (default: the sport's)")
     p.add_argument("--sequences", type=int, default=4, help="sequences (default 4)")
     p.add_argument("--frames", type=int, default=250, help="frames per sequence (default 250)")
     p.add_argument("--seed", type=int, default=0)

@@ -14,8 +14,9 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--sport", default="soccer", choices=available_sports())
     p.add_argument("--prior", help="venue prior name or YAML (default: the sport's bundled one)")
     p.add_argument("--size", type=int, default=100_000, help="number of poses (default 100000)")
-    p.add_argument("--feature", default="deep",
-                   help="deep (bundled siamese weights), hog, or a weights file (.pt)")
+    p.add_argument("--feature",
+                   help="deep (bundled siamese weights), hog, hog-pca (bundled projection) or a "
+                        "weights file (.pt); default: the sport's (see DEFAULT_FEATURE)")
     p.add_argument("--out", help="output .npz (default: the default-database cache file, "
                                  "$SPORTSCAL_CACHE or ~/.cache/sportscal)")
     p.add_argument("--seed", type=int, default=0)

@@ -32,8 +32,8 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--prior", help="venue prior name or YAML (default: the sport's)")
     p.add_argument("--database", help="feature-pose database (.npz); default: the bundled or "
                                       "cached default of the sport (built on first use)")
-    p.add_argument("--feature", default="deep", help=f"{' | '.join(FEATURE_NAMES)} | weights.pt"
-                                                     " (without --database)")
+    p.add_argument("--feature", help=f"{' | '.join(FEATURE_NAMES)} | weights.pt (without "
+                                     "--database; default: the sport's, see DEFAULT_FEATURE)")
     p.add_argument("--detector", default="classical", help="marking detector for RGB frames")
     p.add_argument("--workers", type=int, default=1, help="parallel processes (default 1)")
     p.add_argument("--sequence", action="store_true",

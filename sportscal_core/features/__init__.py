@@ -1,8 +1,10 @@
 """Edge features for the feature-pose database: the siamese network and the HOG baseline.
 
 ``load_feature("deep")`` gives the bundled siamese network of a sport, ``load_feature("hog")``
-the HOG baseline, ``load_feature("path/to/weights.pt")`` a trained network, and
-``load_feature(db.feature_info)`` the feature a database was built with.
+the HOG baseline, ``load_feature("hog-pca")`` HOG compressed to 128-D by the sport's bundled
+PCA projection, ``load_feature("path/to/weights.pt")`` a trained network, and
+``load_feature(db.feature_info)`` the feature a database was built with. Without a name, each
+sport gets the feature that calibrates it best (:data:`DEFAULT_FEATURE`).
 """
 from __future__ import annotations
 
@@ -12,25 +14,44 @@ from typing import Any
 
 from .base import EdgeFeature, l2_normalise, prepare_edges
 from .hog import HogFeature
+from .pca import PcaFeature, bundled_projection, fit_pca, load_pca, save_pca
 from .siamese import (MODEL_DIR, SiameseBranch, SiameseFeature, bundled_weights, load_siamese,
                       save_siamese)
 
-__all__ = ["EdgeFeature", "HogFeature", "SiameseBranch", "SiameseFeature", "FEATURE_NAMES",
-           "load_feature", "load_siamese", "save_siamese", "bundled_weights", "prepare_edges",
+__all__ = ["EdgeFeature", "HogFeature", "PcaFeature", "SiameseBranch", "SiameseFeature",
+           "FEATURE_NAMES", "DEFAULT_FEATURE", "default_feature", "load_feature", "fit_pca",
+           "load_pca", "save_pca", "bundled_projection", "load_siamese", "save_siamese", "bundled_weights", "prepare_edges",
            "l2_normalise"]
 
-FEATURE_NAMES = ("deep", "hog")
+FEATURE_NAMES = ("deep", "hog", "hog-pca")
 """Names :func:`load_feature` knows besides weight-file paths."""
+
+DEFAULT_FEATURE = {"soccer": "deep", "basketball": "deep", "ice_hockey": "hog-pca",
+                   "tennis": "hog-pca", "volleyball": "hog-pca"}
+"""The feature each sport calibrates best with, from ``sportscal bench synthetic`` (IoU_part
+within 5 m of the database centre, 300 frames): the siamese network for soccer and basketball
+(96.8 against HOG 95.9); PCA-HOG for tennis (98.6 against 94.1), volleyball (94.1 against
+91.0) and ice hockey (95.4 against 95.1). HOG matches the edge image itself, which holds up
+better than the siamese feature (trained on pose similarity) when the camera stands metres
+from where the database was rendered, as it does at an indoor court."""
+
+
+def default_feature(sport: str) -> str:
+    """Name of :data:`DEFAULT_FEATURE` of ``sport`` (``"deep"`` for sports not listed)."""
+    return DEFAULT_FEATURE.get(sport, "deep")
+
 
 _HOG_KEYS = ("cell", "block_cells", "bins", "truncation_px", "threshold")
 
 
-def load_feature(spec: str | Path | Mapping[str, Any] = "deep",
+def load_feature(spec: str | Path | Mapping[str, Any] | None = None,
                  sport: str = "soccer") -> EdgeFeature:
     """An edge feature by name, weight-file path, or ``describe()`` dict.
 
+    * None: the sport's :func:`default_feature`.
     * ``"deep"``: the bundled siamese weights of ``sport`` (``models/siamese_<sport>.pt``).
     * ``"hog"``: the HOG baseline with default parameters.
+    * ``"hog-pca"``: HOG projected by the bundled ``models/hog_pca_<sport>.npz``.
     * a path (``*.pt``): siamese weights trained with ``sportscal train-features``.
     * a dict from ``feature.describe()`` (e.g. ``FeatureDatabase.feature_info``): the same
       feature again; for siamese weights the file's SHA-256 must match the recorded one.
@@ -40,9 +61,15 @@ def load_feature(spec: str | Path | Mapping[str, Any] = "deep",
     """
     if isinstance(spec, Mapping):
         return _from_info(spec, sport)
-    s = str(spec)
+    s = default_feature(sport) if spec is None else str(spec)
     if s == "hog":
         return HogFeature()
+    if s == "hog-pca":
+        path = bundled_projection(sport)
+        if not path.is_file():
+            raise ValueError(f"no bundled HOG projection for {sport!r} ({path} is missing); "
+                             f"fit it with `sportscal fit-pca --sport {sport}`")
+        return load_pca(path, HogFeature())
     if s == "deep":
         path = bundled_weights(sport)
         if not path.is_file():
@@ -61,16 +88,31 @@ def _from_info(info: Mapping[str, Any], sport: str) -> EdgeFeature:
     if kind == "hog":
         size = info.get("input_size", (320, 180))
         return HogFeature(tuple(size), **{k: info[k] for k in _HOG_KEYS if k in info})
+    if kind == "pca":
+        base = _from_info(info.get("base") or {}, sport)
+        projection = info.get("projection")
+        if not isinstance(projection, str):
+            raise ValueError("feature description has no projection file")
+        feature = load_pca(_model_path(projection), base)
+        _check_hash(feature.path, feature.sha256, info.get("sha256"), "projection file")
+        return feature
     if kind == "siamese":
         weights = info.get("weights")
         if not isinstance(weights, str):
             raise ValueError("feature description has no weight file")
-        path = MODEL_DIR / weights[len("bundled:"):] if weights.startswith("bundled:") \
-            else Path(weights)
-        feature = load_siamese(path)
-        want = info.get("sha256")
-        if want and feature.sha256 != want:
-            raise ValueError(f"{path}: weights differ from those the database was built with "
-                             f"(sha256 {feature.sha256[:12]}... != {str(want)[:12]}...)")
+        feature = load_siamese(_model_path(weights))
+        _check_hash(feature.path, feature.sha256, info.get("sha256"), "weight file")
         return feature
     raise ValueError(f"unknown feature kind {kind!r} in feature description")
+
+
+def _model_path(recorded: str) -> Path:
+    """A file path as a feature description records it (``bundled:<name>``: in MODEL_DIR)."""
+    return MODEL_DIR / recorded[len("bundled:"):] if recorded.startswith("bundled:") \
+        else Path(recorded)
+
+
+def _check_hash(path: Path, have: str, want: str | None, what: str) -> None:
+    if want and have != want:
+        raise ValueError(f"{path}: differs from the {what} the database was built with "
+                         f"(sha256 {have[:12]}... != {str(want)[:12]}...)")
