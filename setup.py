@@ -110,8 +110,8 @@ setup(
     packages=find_packages(include=['sportscal_core', 'sportscal_core.*',
                                     'sportscal_ros', 'sportscal_ros.*']),
     package_data={
-        'sportscal_core': ['fields/data/*.json', 'priors/*.yaml', 'models/*.pt', 'models/*.md',
-                           'data/*'],
+        'sportscal_core': ['fields/data/*.json', 'priors/*.yaml', 'models/*.pt', 'models/*.npz',
+                           'models/*.md', 'data/*'],
     },
     data_files=DATA_FILES,
     # Runtime dependencies come from package.xml (rosdep/apt, for colcon users) or from
