@@ -90,6 +90,31 @@ def test_knn_sorted_and_exact(db):
         db.query(np.zeros((3, 5), np.float32))
 
 
+def test_pca_features_are_pre_ranked_on_their_leading_dimensions():
+    """A PCA database ranks on LEAD_DIMS dimensions first: the same neighbours as brute force
+    for queries near its entries, exact distances, and brute force again for many queries."""
+    from sportscal_core.database import LEAD_DIMS
+    rng = np.random.default_rng(3)
+    n, dim = 20_000, 96
+    x = rng.normal(size=(n, dim)) / (1.0 + np.arange(dim)) ** 0.7  # variance-ordered
+    x = (x / np.linalg.norm(x, axis=1, keepdims=True)).astype(np.float32)
+    db = FeatureDatabase(x, np.zeros((n, 7)), (1280, 720), "soccer", {},
+                         {"name": "hog-pca", "kind": "pca"})
+    assert db._lead is not None and db._lead.shape == (n, LEAD_DIMS)
+    q = x[rng.choice(n, 50)] + rng.normal(0, 0.02, (50, dim)).astype(np.float32)
+    q /= np.linalg.norm(q, axis=1, keepdims=True)
+    full = np.sum((q[:, None, :] - x[None]) ** 2, axis=2)
+    want = np.argsort(full, axis=1)[:, :16]
+    for k in (1, 16):
+        idx = np.concatenate([db.query(row, k)[0] for row in q])  # one query at a time
+        same = np.mean([len(set(a) & set(b[:k])) / k for a, b in zip(idx, want)])
+        assert same > 0.97, (k, same)
+    idx, dist = db.query(q[:3], 16)
+    np.testing.assert_allclose(np.take_along_axis(full[:3], idx, axis=1), dist, atol=1e-5)
+    many, _ = db.query(np.repeat(q, 1, axis=0), 16)  # >= 16 queries: exact GEMM path
+    assert (many == want).mean() > 0.999
+
+
 def test_load_errors(tmp_path, db):
     with pytest.raises(FileNotFoundError, match="missing.npz"):
         FeatureDatabase.load(tmp_path / "missing.npz")

@@ -286,6 +286,7 @@ def test_pca_fit_save_load_and_locality(tmp_path, prior, template):
         0.5 * _mean_sq_dist(loaded, base, far, template)
     again = load_feature(loaded.describe())
     assert again.describe() == loaded.describe()
+    assert load_feature(str(path)).describe() == loaded.describe()
     # a projection fitted on another HOG, or a changed file, is refused
     with pytest.raises(ValueError, match="fitted on"):
         load_pca(path, HogFeature(truncation_px=5.0))
@@ -308,8 +309,9 @@ def test_each_sport_default_feature_is_bundled():
             assert path.stat().st_size < 1_200_000
             assert feature.describe()["projection"] == f"bundled:{path.name}"
             assert feature.metadata["sport"] == sport and feature.dim == 128
+    assert load_feature("hog-pca", "soccer").metadata["prior"] == "worldcup"
     with pytest.raises(ValueError, match="fit-pca"):
-        load_feature("hog-pca", "soccer")
+        load_feature("hog-pca", "basketball")
 
 
 # --------------------------------------------------------------------------- bundled weights

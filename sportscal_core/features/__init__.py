@@ -29,11 +29,15 @@ FEATURE_NAMES = ("deep", "hog", "hog-pca")
 DEFAULT_FEATURE = {"soccer": "deep", "basketball": "deep", "ice_hockey": "hog-pca",
                    "tennis": "hog-pca", "volleyball": "hog-pca"}
 """The feature each sport calibrates best with, from ``sportscal bench synthetic`` (IoU_part
-within 5 m of the database centre, 300 frames): the siamese network for soccer and basketball
-(96.8 against HOG 95.9); PCA-HOG for tennis (98.6 against 94.1), volleyball (94.1 against
-91.0) and ice hockey (95.4 against 95.1). HOG matches the edge image itself, which holds up
-better than the siamese feature (trained on pose similarity) when the camera stands metres
-from where the database was rendered, as it does at an indoor court."""
+mean within 5 m of the database centre, 1,000 test cameras): PCA-HOG for tennis (97.9
+against 92.1 deep), volleyball (92.5 against 88.6) and ice hockey (95.5 against 95.2); the
+siamese network for basketball (95.9 against HOG 94.8). HOG matches the edge image itself,
+which holds up better than the siamese feature (trained on pose similarity) when the camera
+stands metres from where the database was rendered, a large share of the distance to an
+indoor court. Soccer keeps the siamese network for speed: ``hog-pca`` calibrates as well on
+WorldCup (clean 99.1 either; corrupted 98.7 against 97.9) and better 9-10 m away (91.4
+against 89.7), but its 100k-pose retrieval costs ~1 ms more (10.2-10.6 ms median per frame
+against 9.0-9.6)."""
 
 
 def default_feature(sport: str) -> str:
@@ -53,6 +57,7 @@ def load_feature(spec: str | Path | Mapping[str, Any] | None = None,
     * ``"hog"``: the HOG baseline with default parameters.
     * ``"hog-pca"``: HOG projected by the bundled ``models/hog_pca_<sport>.npz``.
     * a path (``*.pt``): siamese weights trained with ``sportscal train-features``.
+    * a path (``*.npz``): a HOG projection fitted with ``sportscal fit-pca --out``.
     * a dict from ``feature.describe()`` (e.g. ``FeatureDatabase.feature_info``): the same
       feature again; for siamese weights the file's SHA-256 must match the recorded one.
 
@@ -77,10 +82,12 @@ def load_feature(spec: str | Path | Mapping[str, Any] | None = None,
                              f"train them with `sportscal train-features --sport {sport}`")
         return load_siamese(path)
     path = Path(s)
+    if path.suffix == ".npz":
+        return load_pca(path, HogFeature())
     if path.suffix in (".pt", ".pth") or path.exists():
         return load_siamese(path)
-    raise ValueError(f"unknown feature {s!r}: use one of {', '.join(FEATURE_NAMES)} "
-                     "or a path to siamese weights (.pt)")
+    raise ValueError(f"unknown feature {s!r}: use one of {', '.join(FEATURE_NAMES)}, a path "
+                     "to siamese weights (.pt) or to a HOG projection (.npz)")
 
 
 def _from_info(info: Mapping[str, Any], sport: str) -> EdgeFeature:
