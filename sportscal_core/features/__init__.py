@@ -45,8 +45,6 @@ def default_feature(sport: str) -> str:
     return DEFAULT_FEATURE.get(sport, "deep")
 
 
-_HOG_KEYS = ("cell", "block_cells", "bins", "truncation_px", "threshold")
-
 
 def load_feature(spec: str | Path | Mapping[str, Any] | None = None,
                  sport: str = "soccer") -> EdgeFeature:
@@ -74,7 +72,7 @@ def load_feature(spec: str | Path | Mapping[str, Any] | None = None,
         if not path.is_file():
             raise ValueError(f"no bundled HOG projection for {sport!r} ({path} is missing); "
                              f"fit it with `sportscal fit-pca --sport {sport}`")
-        return load_pca(path, HogFeature())
+        return load_pca(path)
     if s == "deep":
         path = bundled_weights(sport)
         if not path.is_file():
@@ -83,7 +81,7 @@ def load_feature(spec: str | Path | Mapping[str, Any] | None = None,
         return load_siamese(path)
     path = Path(s)
     if path.suffix == ".npz":
-        return load_pca(path, HogFeature())
+        return load_pca(path)
     if path.suffix in (".pt", ".pth") or path.exists():
         return load_siamese(path)
     raise ValueError(f"unknown feature {s!r}: use one of {', '.join(FEATURE_NAMES)}, a path "
@@ -93,14 +91,12 @@ def load_feature(spec: str | Path | Mapping[str, Any] | None = None,
 def _from_info(info: Mapping[str, Any], sport: str) -> EdgeFeature:
     kind = info.get("kind")
     if kind == "hog":
-        size = info.get("input_size", (320, 180))
-        return HogFeature(tuple(size), **{k: info[k] for k in _HOG_KEYS if k in info})
+        return HogFeature.from_description(info)
     if kind == "pca":
-        base = _from_info(info.get("base") or {}, sport)
         projection = info.get("projection")
         if not isinstance(projection, str):
             raise ValueError("feature description has no projection file")
-        feature = load_pca(_model_path(projection), base)
+        feature = load_pca(_model_path(projection), _from_info(info.get("base") or {}, sport))
         _check_hash(feature.path, feature.sha256, info.get("sha256"), "projection file")
         return feature
     if kind == "siamese":

@@ -53,6 +53,13 @@ class HogFeature:
             out[i] = self._hog.compute(self._image(e[i])).reshape(-1)
         return l2_normalise(out)
 
+    @classmethod
+    def from_description(cls, info: dict) -> "HogFeature":
+        """The HOG feature of a :meth:`describe` dict."""
+        keys = ("cell", "block_cells", "bins", "truncation_px", "threshold")
+        return cls(tuple(info.get("input_size", (320, 180))),
+                   **{k: info[k] for k in keys if k in info})
+
     def describe(self) -> dict:
         return {"name": self.name, "kind": "hog", "dim": self.dim,
                 "input_size": list(self.input_size), "cell": self.cell,

@@ -22,6 +22,7 @@ from typing import Any
 import numpy as np
 
 from .base import EdgeFeature, l2_normalise
+from .hog import HogFeature
 from .siamese import MODEL_DIR, file_sha256
 
 __all__ = ["PcaFeature", "fit_pca", "load_pca", "save_pca", "bundled_projection"]
@@ -111,8 +112,9 @@ def save_pca(path: str | Path, feature: PcaFeature) -> Path:
     return path
 
 
-def load_pca(path: str | Path, base: EdgeFeature) -> PcaFeature:
-    """A :class:`PcaFeature` of ``base`` from a projection file.
+def load_pca(path: str | Path, base: EdgeFeature | None = None) -> PcaFeature:
+    """A :class:`PcaFeature` from a projection file, of ``base`` (default: the HOG feature
+    the file was fitted on).
 
     Raises FileNotFoundError when it is missing and ValueError when it is not a projection
     file or was fitted on another base feature."""
@@ -125,6 +127,10 @@ def load_pca(path: str | Path, base: EdgeFeature) -> PcaFeature:
     except (OSError, KeyError, ValueError) as exc:
         raise ValueError(f"{path}: not a sportscal PCA projection file ({exc})") from exc
     fitted_on = meta.get("base")
+    if base is None:
+        if not isinstance(fitted_on, dict) or fitted_on.get("kind") != "hog":
+            raise ValueError(f"{path}: fitted on {fitted_on}, not on a HOG feature")
+        base = HogFeature.from_description(fitted_on)
     if fitted_on != base.describe():
         raise ValueError(f"{path}: fitted on {fitted_on}, not on {base.describe()}")
     return PcaFeature(base, mean, basis, meta, path, file_sha256(path))
