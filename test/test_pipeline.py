@@ -18,7 +18,7 @@ from sportscal_core.fields import load_template
 from sportscal_core.metrics import iou_part
 from sportscal_core.pipeline import Calibrator
 from sportscal_core.prior import load_prior
-from sportscal_core.refine import visible_structure
+from sportscal_core.refine import RefineConfig, observe, refine, visible_structure
 from sportscal_core.results import estimate_to_json
 
 REPO = Path(__file__).resolve().parents[1]
@@ -88,6 +88,22 @@ def test_single_line_is_ambiguous(calibrator):
     assert visible_structure(TEMPLATE, cam.homography, SIZE) < 3
     est = calibrator.calibrate(edges)
     assert not est.ok
+
+
+def test_a_rolled_camera_is_not_trusted(calibrator):
+    """A well-aligned pose whose roll the venue prior (+-0.5 deg) cannot produce is refused."""
+    cam = informative(1, seed=8)[0]
+    edges = render_edges(cam.homography, TEMPLATE, SIZE, line_width_px=4)
+    est = calibrator.calibrate(edges)
+    assert est.ok and abs(est.camera.roll) < calibrator.max_roll
+    assert calibrator.max_roll == pytest.approx(np.radians(2.0))
+    levels = observe(edges)
+    for roll_deg, ok in ((1.5, True), (3.0, False)):
+        rolled = dataclasses.replace(est.camera, roll=np.radians(roll_deg))
+        a = refine(levels, TEMPLATE, [rolled], RefineConfig(schedule=(), polish_iterations=0))
+        a = dataclasses.replace(a, precision=1.0, recall=1.0, structure=5)  # judge the roll only
+        trusted, reason, _ = calibrator.judge(a)
+        assert trusted == ok and reason == ("" if ok else "implausible camera roll")
 
 
 def test_other_resolution_same_aspect(calibrator):
