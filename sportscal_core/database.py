@@ -35,8 +35,8 @@ from typing import Any
 import numpy as np
 
 from .camera import CameraBatch
-from .engine import iter_render_edges
 from .features import EdgeFeature, load_feature
+from .features.rendered import embed_rendered
 from .fields import load_template
 from .prior import DEFAULT_PRIOR, VenuePrior, load_prior
 
@@ -259,25 +259,10 @@ def build_database(feature: EdgeFeature | str, prior: VenuePrior | str, template
         raise ValueError(f"database size must be positive, got {n}")
     t0 = time.perf_counter()
     cams = prior.sample(n, seed=seed)
-    size = tuple(feature.input_size)
-    hs = cams.homographies(size)
-    feats = np.empty((n, feature.dim), dtype=np.float32)
-    bar = None
-    if progress:
-        from tqdm import tqdm
-        bar = tqdm(total=n, desc=f"build-db {feature.name}", unit="pose", unit_scale=True,
-                   dynamic_ncols=True)
-    try:
-        for s, imgs in iter_render_edges(hs, template, size, batch=batch, workers=workers,
-                                         line_width_px=line_width_px):
-            feats[s:s + len(imgs)] = feature.embed(imgs)
-            if bar is not None:
-                bar.update(len(imgs))
-    finally:
-        if bar is not None:
-            bar.close()
+    feats = embed_rendered(feature, cams, template, batch, workers, line_width_px,
+                           f"build-db {feature.name}" if progress else None)
     build_s = time.perf_counter() - t0
-    meta = {"size": n, "seed": int(seed), "render_size": list(size),
+    meta = {"size": n, "seed": int(seed), "render_size": list(feature.input_size),
             "line_width_px": line_width_px, "build_s": round(build_s, 2),
             "created_utc": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime())}
     return FeatureDatabase(feats, cams.as_array(), prior.image_size, prior.sport,

@@ -15,8 +15,8 @@ from typing import Any
 from .base import EdgeFeature, l2_normalise, prepare_edges
 from .hog import HogFeature
 from .pca import PcaFeature, bundled_projection, fit_pca, load_pca, save_pca
-from .siamese import (MODEL_DIR, SiameseBranch, SiameseFeature, bundled_weights, load_siamese,
-                      save_siamese)
+from .siamese import (SiameseBranch, SiameseFeature, bundled_weights, load_siamese,
+                      recorded_file, save_siamese)
 
 __all__ = ["EdgeFeature", "HogFeature", "PcaFeature", "SiameseBranch", "SiameseFeature",
            "FEATURE_NAMES", "DEFAULT_FEATURE", "default_feature", "load_feature", "fit_pca",
@@ -38,6 +38,11 @@ indoor court. Soccer keeps the siamese network for speed: ``hog-pca`` calibrates
 WorldCup (clean 99.1 either; corrupted 98.7 against 97.9) and better 9-10 m away (91.4
 against 89.7), but its 100k-pose retrieval costs ~1 ms more (10.2-10.6 ms median per frame
 against 9.0-9.6)."""
+
+
+_BUNDLED = {"deep": (bundled_weights, load_siamese, "siamese weights", "train-features"),
+            "hog-pca": (bundled_projection, load_pca, "HOG projection", "fit-pca")}
+"""Names of bundled per-sport features: (file of a sport, loader, what it is, command)."""
 
 
 def default_feature(sport: str) -> str:
@@ -67,18 +72,13 @@ def load_feature(spec: str | Path | Mapping[str, Any] | None = None,
     s = default_feature(sport) if spec is None else str(spec)
     if s == "hog":
         return HogFeature()
-    if s == "hog-pca":
-        path = bundled_projection(sport)
+    if s in _BUNDLED:
+        where, load, what, make = _BUNDLED[s]
+        path = where(sport)
         if not path.is_file():
-            raise ValueError(f"no bundled HOG projection for {sport!r} ({path} is missing); "
-                             f"fit it with `sportscal fit-pca --sport {sport}`")
-        return load_pca(path)
-    if s == "deep":
-        path = bundled_weights(sport)
-        if not path.is_file():
-            raise ValueError(f"no bundled siamese weights for {sport!r} ({path} is missing); "
-                             f"train them with `sportscal train-features --sport {sport}`")
-        return load_siamese(path)
+            raise ValueError(f"no bundled {what} for {sport!r} ({path} is missing); make it "
+                             f"with `sportscal {make} --sport {sport}`")
+        return load(path)
     path = Path(s)
     if path.suffix == ".npz":
         return load_pca(path)
@@ -96,23 +96,17 @@ def _from_info(info: Mapping[str, Any], sport: str) -> EdgeFeature:
         projection = info.get("projection")
         if not isinstance(projection, str):
             raise ValueError("feature description has no projection file")
-        feature = load_pca(_model_path(projection), _from_info(info.get("base") or {}, sport))
+        feature = load_pca(recorded_file(projection), _from_info(info.get("base") or {}, sport))
         _check_hash(feature.path, feature.sha256, info.get("sha256"), "projection file")
         return feature
     if kind == "siamese":
         weights = info.get("weights")
         if not isinstance(weights, str):
             raise ValueError("feature description has no weight file")
-        feature = load_siamese(_model_path(weights))
+        feature = load_siamese(recorded_file(weights))
         _check_hash(feature.path, feature.sha256, info.get("sha256"), "weight file")
         return feature
     raise ValueError(f"unknown feature kind {kind!r} in feature description")
-
-
-def _model_path(recorded: str) -> Path:
-    """A file path as a feature description records it (``bundled:<name>``: in MODEL_DIR)."""
-    return MODEL_DIR / recorded[len("bundled:"):] if recorded.startswith("bundled:") \
-        else Path(recorded)
 
 
 def _check_hash(path: Path, have: str, want: str | None, what: str) -> None:

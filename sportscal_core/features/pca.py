@@ -23,7 +23,8 @@ import numpy as np
 
 from .base import EdgeFeature, l2_normalise
 from .hog import HogFeature
-from .siamese import MODEL_DIR, file_sha256
+from .rendered import embed_rendered
+from .siamese import MODEL_DIR, file_sha256, recorded_path
 
 __all__ = ["PcaFeature", "fit_pca", "load_pca", "save_pca", "bundled_projection"]
 
@@ -54,14 +55,9 @@ class PcaFeature:
         return l2_normalise((self.base.embed(edges) - self.mean) @ self.basis)
 
     def describe(self) -> dict:
-        path = None
-        if self.path is not None:
-            bundled = MODEL_DIR / self.path.name
-            path = (f"bundled:{self.path.name}" if bundled.exists()
-                    and self.path.resolve() == bundled.resolve() else str(self.path))
         return {"name": self.name, "kind": "pca", "dim": self.dim,
                 "input_size": list(self.input_size), "base": self.base.describe(),
-                "projection": path, "sha256": self.sha256,
+                "projection": recorded_path(self.path), "sha256": self.sha256,
                 "sport": self.metadata.get("sport"), "prior": self.metadata.get("prior")}
 
 
@@ -69,28 +65,12 @@ def fit_pca(base: EdgeFeature, prior: Any, template: Any, samples: int = 20_000,
             dim: int = 128, seed: int = 0, progress: bool = True) -> PcaFeature:
     """Fit the projection on ``samples`` edge images rendered from cameras of ``prior``
     (a :class:`~sportscal_core.prior.VenuePrior`; ``seed``) like database entries."""
-    from ..engine import iter_render_edges
-
     if not 1 <= dim <= base.dim or samples < dim:
         raise ValueError(f"need 1 <= dim <= {base.dim} and samples >= dim, got dim {dim}, "
                          f"samples {samples}")
     t0 = time.perf_counter()
-    cams = prior.sample(int(samples), seed=seed)
-    feats = np.empty((int(samples), base.dim), dtype=np.float32)
-    bar = None
-    if progress:
-        from tqdm import tqdm
-        bar = tqdm(total=samples, desc=f"fit-pca {base.name}", unit="image", unit_scale=True,
-                   dynamic_ncols=True)
-    try:
-        for s, imgs in iter_render_edges(cams.homographies(base.input_size), template,
-                                         base.input_size):
-            feats[s:s + len(imgs)] = base.embed(imgs)
-            if bar is not None:
-                bar.update(len(imgs))
-    finally:
-        if bar is not None:
-            bar.close()
+    feats = embed_rendered(base, prior.sample(int(samples), seed=seed), template,
+                           progress=f"fit-pca {base.name}" if progress else None)
     mean = feats.mean(axis=0)
     _, sv, vt = np.linalg.svd(feats - mean, full_matrices=False)
     var = sv ** 2

@@ -26,7 +26,7 @@ from ..torch_files import load_torch_dict
 
 __all__ = ["SiameseBranch", "SiameseFeature", "FORMAT", "KERNELS", "INPUT_SIZE",
            "DEFAULT_CHANNELS", "MODEL_DIR", "bundled_weights", "load_siamese", "save_siamese",
-           "file_sha256"]
+           "file_sha256", "recorded_path", "recorded_file"]
 
 FORMAT = "sportscal-siamese-v1"
 KERNELS = (7, 5, 3, 3, 3)
@@ -38,7 +38,23 @@ FEATURE_DIM = 16
 SINGLE_THREAD_BELOW = 8
 """Batches up to this many images are embedded on one thread."""
 MODEL_DIR = Path(__file__).resolve().parent.parent / "models"
-"""Bundled weights: ``siamese_<sport>.pt``."""
+"""Bundled model files: ``siamese_<sport>.pt``, ``hog_pca_<sport>.npz``."""
+
+
+def recorded_path(path: Path | None) -> str | None:
+    """How a feature description records a model file: ``bundled:<name>`` for a file of
+    :data:`MODEL_DIR` (so a database stays valid when the package moves), else the path."""
+    if path is None:
+        return None
+    bundled = MODEL_DIR / path.name
+    return (f"bundled:{path.name}" if bundled.exists() and path.resolve() == bundled.resolve()
+            else str(path))
+
+
+def recorded_file(recorded: str) -> Path:
+    """The file of a :func:`recorded_path`."""
+    return MODEL_DIR / recorded[len("bundled:"):] if recorded.startswith("bundled:") \
+        else Path(recorded)
 
 
 class SiameseBranch(nn.Module):
@@ -127,13 +143,9 @@ class SiameseFeature:
         return out
 
     def describe(self) -> dict:
-        path = None
-        if self.path is not None:
-            bundled = MODEL_DIR / self.path.name
-            path = (f"bundled:{self.path.name}" if bundled.exists()
-                    and self.path.resolve() == bundled.resolve() else str(self.path))
         return {"name": self.name, "kind": "siamese", "dim": self.dim,
-                "input_size": list(self.input_size), "weights": path, "sha256": self.sha256,
+                "input_size": list(self.input_size), "weights": recorded_path(self.path),
+                "sha256": self.sha256,
                 "architecture": self.net.architecture(),
                 "sport": self.metadata.get("sport"), "prior": self.metadata.get("prior")}
 
