@@ -47,7 +47,7 @@ FORMAT = "sportscal-feature-db-v1"
 _QUERY_BLOCK = 1 << 24  # floats of the (queries x database) distance block
 _GEMM_MIN_QUERIES = 16  # fewer queries: blocked single-threaded gemv (see _dots)
 _GEMV_BLOCK = 1 << 17  # elements per gemv block: OpenBLAS stays on the calling thread below ~2^18
-LEAD_DIMS = 32
+LEAD_DIMS = 16
 """Leading dimensions of variance-ordered (PCA) features that pre-rank a query."""
 LEAD_POOL = 512
 """Entries of the pre-ranking ranked again on all dimensions."""

@@ -34,10 +34,11 @@ against 92.1 deep), volleyball (92.5 against 88.6) and ice hockey (95.5 against 
 siamese network for basketball (95.9 against HOG 94.8). HOG matches the edge image itself,
 which holds up better than the siamese feature (trained on pose similarity) when the camera
 stands metres from where the database was rendered, a large share of the distance to an
-indoor court. Soccer keeps the siamese network for speed: ``hog-pca`` calibrates as well on
-WorldCup (clean 99.1 either; corrupted 98.7 against 97.9) and better 9-10 m away (91.4
-against 89.7), but its 100k-pose retrieval costs ~1 ms more (10.2-10.6 ms median per frame
-against 9.0-9.6)."""
+indoor court. Soccer keeps the siamese network: ``hog-pca`` calibrates as well on WorldCup
+(clean 99.1 either; corrupted 98.7 against 97.9) and better 9-10 m away (91.4 against 89.7),
+but it trusts fewer frames of the bundled match bag through the detector (233 of 250 against
+239, same IoU) and costs 0.6-1 ms more per frame (100k poses: 8.5-8.7 ms median against 7.9
+at 19:41)."""
 
 
 _BUNDLED = {"deep": (bundled_weights, load_siamese, "siamese weights", "train-features"),
