@@ -177,6 +177,14 @@ class PTZCamera:
         return ptz_rotation(self.pan, self.tilt, self.roll, self.base_tilt)
 
     @property
+    def horizon_roll(self) -> float:
+        """Rotation of the image about the optical axis against a level horizon (rad): the
+        elevation of the camera's x axis. ``roll`` is the paper's base roll S_roll, applied
+        before the pan: for a camera panned ~90 deg it tilts the view rather than rotating
+        it, so this, not ``roll``, says how crooked the picture is."""
+        return float(np.arcsin(np.clip(self.R[0, 2], -1.0, 1.0)))
+
+    @property
     def P(self) -> np.ndarray:  # noqa: N802
         """Projection matrix K R [I | -C] (3, 4)."""
         return self.K @ self.R @ np.hstack([np.eye(3), -self.center[:, None]])

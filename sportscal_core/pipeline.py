@@ -26,12 +26,13 @@ MIN_STRUCTURE = 3
 """Aligned markings needed to trust a pose (1 per straight line, 2 per curve): one line, or
 two parallel ones, fit many cameras."""
 ROLL_MARGIN_DEG = 1.5
-"""A pose is trusted only if its roll is within the venue prior's roll range widened by this.
-A broadcast head barely rolls: the 209 WorldCup ground truths fit cameras with |roll| <= 1.3
-deg, trusted right answers on ``bench synthetic`` (priors within +-0.5 deg) <= 1.4 deg; a
-camera rolled several degrees is the refinement folding template lines onto the few observed
-ones (ice hockey, 300 frames within 5 m: all 5 trusted answers with IoU_part < 0.8 had
-2.6-6.4 deg, no right one was refused)."""
+"""A pose is trusted only if its picture is level within the venue prior's roll range widened
+by this (:attr:`PTZCamera.horizon_roll`). A broadcast head keeps the horizon level: the 209
+WorldCup ground truths fit cameras with |horizon roll| <= 1.2 deg, right answers on WorldCup
+edges <= 1.3 deg, on ``bench synthetic`` <= 0.7 (tennis) and 1.1 deg (ice hockey); a picture
+rotated by several degrees is the refinement folding template lines onto the few observed
+ones (ice hockey, 300 frames within 5 m: all 5 trusted answers with IoU_part < 0.8 had 2.3-5.8
+deg; WorldCup: the two answers above 2 deg score 0.04 and 0.78)."""
 
 
 @dataclass(frozen=True)
@@ -98,7 +99,7 @@ class Calibrator:
                               if one_center else config.refine)
         roll_deg = database.prior.get("roll_deg", (-0.5, 0.5))
         self.max_roll = float(np.radians(max(abs(float(r)) for r in roll_deg) + ROLL_MARGIN_DEG))
-        """Largest |roll| (rad) of a trusted pose."""
+        """Largest |horizon roll| (rad) of a trusted pose."""
 
     def warm_up(self) -> None:
         """Calibrate one frame rendered from the database's first pose: compiles the
@@ -136,7 +137,7 @@ class Calibrator:
         conf = confidence_from_alignment(a)
         if a.structure < MIN_STRUCTURE:
             return False, "too few markings in view (ambiguous)", conf
-        if abs(a.camera.roll) > self.max_roll:
+        if abs(a.camera.horizon_roll) > self.max_roll:
             return False, "implausible camera roll", conf
         if conf < self.config.confidence_threshold:
             return False, "low confidence", conf

@@ -91,15 +91,17 @@ def test_single_line_is_ambiguous(calibrator):
 
 
 def test_a_rolled_camera_is_not_trusted(calibrator):
-    """A well-aligned pose whose roll the venue prior (+-0.5 deg) cannot produce is refused."""
+    """A well-aligned pose with a crooked picture, which the venue prior (+-0.5 deg) cannot
+    produce, is refused."""
     cam = informative(1, seed=8)[0]
     edges = render_edges(cam.homography, TEMPLATE, SIZE, line_width_px=4)
     est = calibrator.calibrate(edges)
-    assert est.ok and abs(est.camera.roll) < calibrator.max_roll
+    assert est.ok and abs(est.camera.horizon_roll) < calibrator.max_roll
     assert calibrator.max_roll == pytest.approx(np.radians(2.0))
     levels = observe(edges)
-    for roll_deg, ok in ((1.5, True), (3.0, False)):
+    for roll_deg, ok in ((1.0, True), (5.0, False)):
         rolled = dataclasses.replace(est.camera, roll=np.radians(roll_deg))
+        assert (abs(rolled.horizon_roll) <= calibrator.max_roll) == ok
         a = refine(levels, TEMPLATE, [rolled], RefineConfig(schedule=(), polish_iterations=0))
         a = dataclasses.replace(a, precision=1.0, recall=1.0, structure=5)  # judge the roll only
         trusted, reason, _ = calibrator.judge(a)
