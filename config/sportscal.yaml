@@ -33,6 +33,12 @@
     # the bundled PCA projection) or a weights path; "" = the sport's (DEFAULT_FEATURE: deep
     # for soccer and basketball, hog-pca for ice hockey, tennis and volleyball).
     feature: ""
+    # Feature of a second database searched when a relocalised answer is not trusted:
+    # "default" = the sport's (DEFAULT_FALLBACK: hog-pca for soccer, none for the others; with
+    # a given database only if fallback_database is given), a feature name, or "none".
+    fallback_feature: "default"
+    # Its database (.npz); "" = its cached default (built once on first use).
+    fallback_database: ""
     # Frames below this alignment confidence (0..1) publish no pose.
     confidence_threshold: 0.5
     # Database neighbours refined per frame when relocalising (1..256).

@@ -7,8 +7,19 @@ from pathlib import Path
 
 from .database import FeatureDatabase, load_or_build_default
 from .detect import load_detector
+from .features import default_fallback, default_feature
 from .fields import load_template
 from .pipeline import Calibrator, CalibratorConfig
+
+
+def add_fallback_arguments(p) -> None:
+    """--fallback and --fallback-database of the commands that build a calibrator."""
+    p.add_argument("--fallback", default="default",
+                   help="feature of a second database searched when the first answer is not "
+                        "trusted: default (the sport's: hog-pca for soccer; with --database "
+                        "only if --fallback-database is given), a feature name, or none")
+    p.add_argument("--fallback-database", help="database file of the fallback (default: its "
+                                               "cached default, built on first use)")
 
 
 @dataclass(frozen=True)
@@ -26,11 +37,30 @@ class CalibratorSetup:
     detector: str | None = "classical"
     """Marking detector for RGB frames; None for edge images only."""
     config: CalibratorConfig = CalibratorConfig()
+    fallback: str | None = "default"
+    """Feature of a second database searched when the first answer is not trusted
+    (:class:`Calibrator` ``fallback``): ``"default"``: the sport's (DEFAULT_FALLBACK:
+    ``hog-pca`` for soccer) with the default database only; a feature name: that one;
+    None or ``"none"``: none. Same as the first feature: none."""
+    fallback_database: str | None = None
+    """Database file of the fallback; None: its cached default (built on first use)."""
+
+    def fallback_feature(self) -> str | None:
+        """The fallback's feature name, or None when there is none."""
+        if self.fallback == "default":
+            if self.database is not None and self.fallback_database is None:
+                return None  # a given database is used alone unless paired explicitly
+            name = default_fallback(self.sport)
+        else:
+            name = None if self.fallback in (None, "none") else self.fallback
+        primary = self.feature or default_feature(self.sport)
+        return None if name is None or (self.database is None and name == primary) else name
 
     def check(self) -> None:
         """Fail early with a clear error (missing database file, unknown names)."""
-        if self.database is not None and not Path(self.database).is_file():
-            raise FileNotFoundError(f"no such database: {self.database}")
+        for path in (self.database, self.fallback_database):
+            if path is not None and not Path(path).is_file():
+                raise FileNotFoundError(f"no such database: {path}")
         load_template(self.sport)
         if self.detector is not None:
             load_detector(self.detector)
@@ -45,12 +75,26 @@ class CalibratorSetup:
             raise ValueError(f"database {self.database} is for {db.sport}, not {self.sport}")
         return db
 
+    def load_fallback(self) -> FeatureDatabase | None:
+        """The fallback's database (given, or the cached default of its feature), or None."""
+        name = self.fallback_feature()
+        if name is None:
+            return None
+        db = (FeatureDatabase.load(self.fallback_database) if self.fallback_database
+              else load_or_build_default(self.sport, name, prior=self.prior))
+        if db.sport != self.sport:
+            raise ValueError(f"fallback database {self.fallback_database} is for {db.sport}, "
+                             f"not {self.sport}")
+        return db
+
     def loaded(self) -> Calibrator:
         """A ready calibrator (models loaded once, kernels compiled: see
         :meth:`Calibrator.warm_up`)."""
-        db = self.load_database()
+        db, template = self.load_database(), load_template(self.sport)
+        fb = self.load_fallback()
         detector = load_detector(self.detector) if self.detector is not None else None
-        cal = Calibrator(db, db.load_feature(), load_template(self.sport), self.config,
-                         detector)
+        fallback = None if fb is None else Calibrator(fb, fb.load_feature(), template,
+                                                      self.config)
+        cal = Calibrator(db, db.load_feature(), template, self.config, detector, fallback)
         cal.warm_up()
         return cal

@@ -86,10 +86,17 @@ class Calibrator:
 
     def __init__(self, database: FeatureDatabase, feature: EdgeFeature,
                  template: FieldTemplate, config: CalibratorConfig = CalibratorConfig(),
-                 detector: MarkingDetector | None = None):
+                 detector: MarkingDetector | None = None,
+                 fallback: "Calibrator | None" = None):
+        """``fallback``: a calibrator of the same sport with another feature's database,
+        searched as well when this one's answer is not trusted (the better answer is kept)."""
         self.database, self.feature, self.template, self.config = \
             database, feature, template, config
         self.detector = detector
+        if fallback is not None and fallback.sport != database.sport:
+            raise ValueError(f"fallback database is for {fallback.sport}, not "
+                             f"{database.sport}")
+        self.fallback = fallback
         self.sport = database.sport
         self._cameras = database.camera_batch()
         # a database whose poses share one centre gets the single-centre schedule
@@ -104,10 +111,12 @@ class Calibrator:
     def warm_up(self) -> None:
         """Calibrate one frame rendered from the database's first pose: compiles the
         alignment kernel (seconds on a cold numba cache) and runs the first network call,
-        so that the first real frame is not slow."""
+        so that the first real frame is not slow (the fallback's too)."""
         cam = self._cameras[0]
         self.calibrate(render_edges(cam.homography, self.template, cam.image_size,
                                     line_width_px=3.0))
+        if self.fallback is not None:
+            self.fallback.warm_up()
 
     def candidates(self, edges: np.ndarray, image_size: tuple[int, int]) -> CameraBatch:
         """Retrieved cameras (nearest first), scaled to ``image_size``."""
@@ -151,8 +160,21 @@ class Calibrator:
 
     def relocalise(self, edges: np.ndarray, levels: DistancePyramid
                    ) -> tuple[Alignment, float]:
-        """Retrieve candidates and refine them; returns the alignment and retrieval ms. The
-        feature sees the pyramid's copy of the edges at its input size (resized once)."""
+        """Retrieve candidates and refine them; when the answer is not trusted, also those
+        of the fallback, keeping the better (trusted first, then confidence). Returns the
+        alignment and retrieval ms."""
+        best, retrieve_ms = self._search(edges, levels)
+        if self.fallback is not None and not self.judge(best)[0]:
+            other, other_ms = self.fallback._search(edges, levels)
+            retrieve_ms += other_ms
+            if (self.judge(other)[0], confidence_from_alignment(other)) > \
+                    (False, confidence_from_alignment(best)):
+                best = other
+        return best, retrieve_ms
+
+    def _search(self, edges: np.ndarray, levels: DistancePyramid) -> tuple[Alignment, float]:
+        """This database's candidates, refined: (alignment, retrieval ms). The feature sees
+        the pyramid's copy of the edges at its input size (resized once)."""
         t0 = time.perf_counter()
         cams = self.candidates(levels.resized(self.feature.input_size),
                                (edges.shape[1], edges.shape[0]))

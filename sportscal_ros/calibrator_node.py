@@ -74,6 +74,15 @@ class CalibratorNode(Node):
                                "a weights path; empty: the sport's, deep for soccer and "
                                "basketball, hog-pca for the others; a given "
                                "database records its own)", read_only=True)
+        self.fallback = declare(self, "fallback_feature", "default",
+                                "feature of a second database searched when a relocalised "
+                                "answer is not trusted: default (the sport's: hog-pca for "
+                                "soccer; with a given database only if fallback_database is "
+                                "given), a feature name, or none", read_only=True)
+        self.fallback_database = declare(self, "fallback_database", "",
+                                         "database file of the fallback; empty: its cached "
+                                         "default, built on first use (minutes)",
+                                         read_only=True)
         threshold = declare(self, "confidence_threshold", 0.5,
                             "frames whose alignment confidence is below this are not "
                             "calibrated (no pose published)", low=0.0, high=1.0)
@@ -97,7 +106,9 @@ class CalibratorNode(Node):
                                 database=self.database or None, feature=self.feature or None,
                                 detector=None,
                                 config=CalibratorConfig(top_k=top_k,
-                                                        confidence_threshold=threshold))
+                                                        confidence_threshold=threshold),
+                                fallback=self.fallback or "none",
+                                fallback_database=self.fallback_database or None)
         what = self.database or (f"the default {self.sport} database "
                                  f"({self.feature or default_feature(self.sport)})")
         self.get_logger().info(f"loading {what} ...")
@@ -134,8 +145,11 @@ class CalibratorNode(Node):
         self.timer = self.create_timer(self.period, self._publish_diagnostics)
         self.overlay_timer = self.create_timer(0.5, self._update_image_subscription)
         self.add_on_set_parameters_callback(self._on_parameters)
+        fb = self.calibrator.fallback
         self.db_info = (f"{self.database or 'default'} ({len(db)} poses, feature "
-                        f"{db.feature_info.get('name', db.feature_info.get('kind', '?'))})")
+                        f"{db.feature_info.get('name', db.feature_info.get('kind', '?'))})"
+                        + ("" if fb is None else f", fallback {len(fb.database)} poses "
+                                                 f"({fb.feature.name})"))
         self.get_logger().info(
             f"calibrator ready in {time.perf_counter() - t0:.2f} s: sport {self.sport}, "
             f"database {self.db_info}, top_k {top_k}, confidence_threshold {threshold}, "
@@ -151,6 +165,8 @@ class CalibratorNode(Node):
             elif p.name == "top_k":
                 config = replace(config, top_k=int(p.value))
         self.calibrator.config = config
+        if self.calibrator.fallback is not None:
+            self.calibrator.fallback.config = config
         return SetParametersResult(successful=True)
 
     # ------------------------------------------------------------------ overlay input

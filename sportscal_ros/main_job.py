@@ -4,6 +4,8 @@
    (``sport``/``feature``/``prior`` of the parameter file, an empty feature meaning the sport's
    default; built once into the cache on first use, which takes minutes; ``deep`` falls back to ``hog`` when the bundled siamese
    weights are missing, with a warning);
+   The calibrator's fallback database (``fallback_feature``, soccer: ``hog-pca``) is built
+   here too when the default database is used;
 2. ``detector`` and ``calibrator`` (the venv's console scripts) as two processes in namespace
    ``/camera`` with ``config/sportscal.yaml`` and ``compressed:=true``;
 3. ``sportscal-bag play`` of ``bags/soccer_synthetic`` (``/camera/image/compressed``);
@@ -79,7 +81,6 @@ def resolve_database(args, params: dict) -> tuple[str, str | None]:
         if not Path(given).is_file():
             raise SystemExit(f"main_job: error: no such database: {given}")
         return str(Path(given).resolve()), None
-    from sportscal_core.database import default_database_path, load_or_build_default
     from sportscal_core.features import default_feature, load_feature
     sport = params.get("sport", "soccer")
     prior = params.get("prior") or None
@@ -92,17 +93,37 @@ def resolve_database(args, params: dict) -> tuple[str, str | None]:
             raise SystemExit(f"main_job: error: feature {feature!r}: {exc}") from exc
         log(f"warning: feature 'deep' is not available ({exc}); using the HOG feature")
         feature = override = "hog"
+    return default_database(sport, feature, prior, "database"), override
+
+
+def default_database(sport: str, feature: str, prior: str | None, what: str) -> str:
+    """Path of the cached default database of ``feature``, built here first if missing (so
+    that the node does not spend minutes building it while the bag plays)."""
+    from sportscal_core.database import default_database_path, load_or_build_default
     path = default_database_path(sport, feature, prior=prior)
     if path.is_file():
-        log(f"default database: {path}")
+        log(f"default {what}: {path}")
     else:
-        log(f"building the default {sport} database ({feature}) once into {path}; this takes "
+        log(f"building the default {sport} {what} ({feature}) once into {path}; this takes "
             f"minutes (set SPORTSCAL_DATABASE to use another)")
     t0 = time.perf_counter()
     db = load_or_build_default(sport, feature, prior=prior, progress=sys.stderr.isatty())
-    log(f"database ready: {len(db)} poses ({time.perf_counter() - t0:.1f} s)")
+    log(f"{what} ready: {len(db)} poses, {feature} ({time.perf_counter() - t0:.1f} s)")
     del db
-    return str(path), override
+    return str(path)
+
+
+def resolve_fallback(args, params: dict, database_given: bool) -> str | None:
+    """The fallback database path the calibrator gets (its default, built once here), or
+    None for no fallback (none for the sport, or a database given: used alone)."""
+    from sportscal_core.calibrator_setup import CalibratorSetup
+    sport, prior = params.get("sport", "soccer"), params.get("prior") or None
+    setup = CalibratorSetup(sport, prior, None, args.feature or params.get("feature") or None,
+                            fallback=params.get("fallback_feature") or "default")
+    name = setup.fallback_feature()
+    if name is None or database_given:
+        return None
+    return default_database(sport, name, prior, "fallback database")
 
 
 def ros_environment(out: Path) -> None:
@@ -199,11 +220,14 @@ class Collector:
 class Nodes:
     """The detector and calibrator processes (logs into ``out``), and their RSS samples."""
 
-    def __init__(self, params_file: Path, database: str, feature: str | None, out: Path):
+    def __init__(self, params_file: Path, database: str, feature: str | None,
+                 fallback: str | None, out: Path):
         common = ["--ros-args", "--params-file", str(params_file), "-p", "compressed:=true",
                   "-r", f"__ns:={NAMESPACE}"]
         extra = ["-p", f"database:={database}"] + (["-p", f"feature:={feature}"] if feature
                                                     else [])
+        if fallback:
+            extra += ["-p", f"fallback_database:={fallback}"]
         self.procs: dict[str, subprocess.Popen] = {}
         self.logs: dict[str, Path] = {}
         self.rss: dict[str, list] = defaultdict(list)
@@ -408,13 +432,15 @@ def run(args) -> int:
     ros_environment(out)
     params = calibrator_params(params_file)
     database, feature = resolve_database(args, params)
+    fallback = resolve_fallback(args, params,
+                                bool(args.database or os.environ.get("SPORTSCAL_DATABASE")))
     from sportscal_core.fields import load_template
     template = load_template(params.get("sport", "soccer"))
     truth, images = load_ground_truth(bag)
     log(f"bag {bag}: {len(truth)} frames with ground truth; ROS_DOMAIN_ID="
         f"{os.environ['ROS_DOMAIN_ID']}")
 
-    nodes = Nodes(params_file, database, feature, out)  # before any thread (preexec_fn)
+    nodes = Nodes(params_file, database, feature, fallback, out)  # before any thread
     collector = None
     status = 0
     try:

@@ -74,6 +74,37 @@ def test_a_database_at_one_centre_frees_the_centre_from_the_first_stage(calibrat
     assert cfg.schedule == cfg.single_center_schedule and cfg.schedule[0][3]
 
 
+def test_fallback_answers_where_the_first_database_cannot(calibrator):
+    """A 3-pose database alone trusts few frames; with the 3k one as fallback the others get
+    right answers, and a trusted first answer never searches the fallback."""
+    tiny = build_database(load_feature("hog"), "worldcup", TEMPLATE, n=3, seed=2,
+                          progress=False)
+    alone = Calibrator(tiny, tiny.load_feature(), TEMPLATE)
+    paired = Calibrator(tiny, tiny.load_feature(), TEMPLATE, fallback=calibrator)
+    rows = []
+    for cam in informative(8, seed=11):
+        edges = render_edges(cam.homography, TEMPLATE, SIZE, line_width_px=4)
+        a, b = alone.calibrate(edges), paired.calibrate(edges)
+        rows.append((a.ok, b.ok, iou_part(b.homography, cam.homography, SIZE, RECT)))
+    assert sum(b for _, b, _ in rows) >= sum(a for a, _, _ in rows) + 3
+    assert all(iou > 0.85 for _, b, iou in rows if b)
+
+    class Refusing(Calibrator):
+        def _search(self, edges, levels):
+            raise AssertionError("the fallback was searched for a trusted answer")
+
+    db = calibrator.database
+    first = Calibrator(db, db.load_feature(), TEMPLATE,
+                       fallback=Refusing(db, db.load_feature(), TEMPLATE))
+    cam = informative(1, seed=8)[0]
+    assert first.calibrate(render_edges(cam.homography, TEMPLATE, SIZE, line_width_px=4)).ok
+    volley = build_database(load_feature("hog"), "volleyball", load_template("volleyball"),
+                            n=3, seed=2, progress=False)
+    with pytest.raises(ValueError, match="fallback database is for volleyball"):
+        Calibrator(db, db.load_feature(), TEMPLATE,
+                   fallback=Calibrator(volley, volley.load_feature(), load_template("volleyball")))
+
+
 def test_no_field_is_refused_not_guessed(calibrator):
     est = calibrator.calibrate(np.zeros((720, 1280), np.uint8))
     assert not est.ok and est.reason == "no field markings" and est.homography is None
@@ -186,7 +217,8 @@ def test_bench_commands_run_and_print_figures(database, tmp_path):
                   "--out", str(tmp_path))
     assert out.returncode == 0, out.stderr
     assert "|d| 0-5 m" in out.stdout and "refined" in out.stdout
-    assert (tmp_path / "synthetic_soccer_hog.png").is_file()
+    assert "fallback database: 300 poses" in out.stdout  # soccer's default fallback, hog-pca
+    assert (tmp_path / "synthetic_soccer_hog+hog-pca.png").is_file()
     out = run_cli("bench", "timing", "--database", str(db_path), "--n", "5")
     assert out.returncode == 0, out.stderr
     assert "total median" in out.stdout

@@ -50,3 +50,11 @@ def timing_table(timings: list[dict]) -> list[str]:
         v = np.array([t[k] for t in timings if k in t])
         lines.append(f"{k:>10} {np.median(v):10.2f} {np.percentile(v, 95):8.2f}")
     return lines
+
+
+def describe_databases(cal) -> str:
+    """``database N poses (feature, D-D)[, fallback ...]`` of a calibrator, for bench headers."""
+    def one(c) -> str:
+        return f"{len(c.database)} poses ({c.feature.name} feature, {c.database.dim}-D)"
+    fallback = "" if cal.fallback is None else f", fallback {one(cal.fallback)}"
+    return f"database {one(cal)}{fallback}"

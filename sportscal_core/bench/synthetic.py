@@ -16,7 +16,7 @@ import cv2
 import numpy as np
 
 from ..database import build_database
-from ..features import load_feature
+from ..features import default_fallback, load_feature
 from ..fields import available_sports, load_template
 from ..metrics import iou_part
 from ..pipeline import Calibrator
@@ -31,6 +31,10 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--db-size", type=int, default=10_000, help="database poses (default 10000)")
     p.add_argument("--n", type=int, default=1000, help="test cameras (default 1000)")
     p.add_argument("--max-distance", type=float, default=10.0, help="largest |d|, m")
+    p.add_argument("--fallback", default="default",
+                   help="feature of a second database at the mean centre, searched when the "
+                        "first answer is not trusted: default (the sport's: hog-pca for "
+                        "soccer), a feature name, or none")
     add_common_arguments(p)
 
 
@@ -60,7 +64,15 @@ def run(args: argparse.Namespace) -> int:
     print(f"database: {len(db)} poses at the mean centre {np.round(prior.center_mean, 2)} m "
           f"({args.sport}, prior {prior.name}, feature {feature.name}), built in "
           f"{time.perf_counter() - t0:.1f} s")
-    cal = Calibrator(db, feature, template)
+    name = default_fallback(args.sport) if args.fallback == "default" else \
+        (None if args.fallback == "none" else args.fallback)
+    fallback = None
+    if name is not None and name != feature.name:
+        fb = build_database(load_feature(name, args.sport), at_mean, template, args.db_size,
+                            args.seed, progress=True)
+        fallback = Calibrator(fb, fb.load_feature(), template)
+        print(f"fallback database: {len(fb)} poses at the mean centre (feature {name})")
+    cal = Calibrator(db, feature, template, fallback=fallback)
     cams, dist = displaced_cameras(prior, args.n, args.max_distance, args.seed + 7)
     rows, timings = [], []
     for i in range(len(cams)):
@@ -95,7 +107,8 @@ def run(args: argparse.Namespace) -> int:
     print("\n".join(timing_table(timings)))
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
-    png = out / f"synthetic_{args.sport}_{feature.name}.png"
+    tag = feature.name if fallback is None else f"{feature.name}+{fallback.feature.name}"
+    png = out / f"synthetic_{args.sport}_{tag}.png"
     cv2.imwrite(str(png), plot_bins(d, ret, ref, edges_bins))
     print(f"plot: {png}")
     return 0

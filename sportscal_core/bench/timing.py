@@ -7,37 +7,31 @@ import argparse
 
 import numpy as np
 
-from ..database import FeatureDatabase, load_or_build_default
-from ..features import load_feature
-from ..fields import available_sports, load_template
-from ..pipeline import Calibrator
+from ..calibrator_setup import CalibratorSetup, add_fallback_arguments
+from ..fields import available_sports
 from ..prior import DEFAULT_PRIOR, load_prior
-from .common import synthetic_edges, timing_table
+from .common import describe_databases, synthetic_edges, timing_table
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--sport", default="soccer", choices=available_sports())
     p.add_argument("--database", help="database file (default: the sport's default)")
     p.add_argument("--feature", help="feature of the default database (default: the sport's)")
+    add_fallback_arguments(p)
     p.add_argument("--n", type=int, default=200, help="frames (default 200)")
     p.add_argument("--seed", type=int, default=123)
 
 
 def run(args: argparse.Namespace) -> int:
-    template = load_template(args.sport)
-    if args.database:
-        db = FeatureDatabase.load(args.database)
-        feature = db.load_feature()
-    else:
-        feature = load_feature(args.feature, args.sport)
-        db = load_or_build_default(args.sport, feature)
-    cal = Calibrator(db, feature, template)
+    cal = CalibratorSetup(args.sport, database=args.database, feature=args.feature,
+                          detector=None, fallback=args.fallback,
+                          fallback_database=args.fallback_database).loaded()
     cams = load_prior(DEFAULT_PRIOR[args.sport]).sample(args.n, seed=args.seed)
-    frames = [synthetic_edges(cams[i].homography, template) for i in range(len(cams))]
+    frames = [synthetic_edges(cams[i].homography, cal.template) for i in range(len(cams))]
     cal.calibrate(frames[0])  # warm-up (caches, first torch call)
     timings = [cal.calibrate(e).timing_ms for e in frames]
-    print(f"{args.n} frames 1280x720, {args.sport}, database {len(db)} poses "
-          f"({feature.name} feature, {db.dim}-D), top-{cal.config.top_k} candidates")
+    print(f"{args.n} frames 1280x720, {args.sport}, {describe_databases(cal)}, "
+          f"top-{cal.config.top_k} candidates")
     print("\n".join(timing_table(timings)))
     ok = np.median([t["total"] for t in timings])
     print(f"total median {ok:.1f} ms")

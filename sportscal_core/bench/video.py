@@ -14,15 +14,12 @@ import math
 import numpy as np
 
 from ..camera import PTZCamera
-from ..database import FeatureDatabase, load_or_build_default
-from ..features import load_feature
-from ..fields import load_template
+from ..calibrator_setup import CalibratorSetup, add_fallback_arguments
 from ..metrics import iou_part
-from ..pipeline import Calibrator
 from ..prior import load_prior
 from ..smooth import PtzSmoother
 from ..track import TRACKING, Tracker
-from .common import FRAME_SIZE, synthetic_edges
+from .common import FRAME_SIZE, describe_databases, synthetic_edges
 
 FPS = 25.0
 
@@ -30,6 +27,7 @@ FPS = 25.0
 def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--database", help="database file (default: the soccer default)")
     p.add_argument("--feature", help="feature of the default database (default: the sport's)")
+    add_fallback_arguments(p)
     p.add_argument("--sequences", type=int, default=4, help="sequences (default 4)")
     p.add_argument("--frames", type=int, default=250, help="frames per sequence (default 250)")
     p.add_argument("--seed", type=int, default=0)
@@ -53,15 +51,11 @@ def operator_path(rng: np.random.Generator, n: int, center: np.ndarray, prior) -
 
 
 def run(args: argparse.Namespace) -> int:
-    template = load_template("soccer")
     prior = load_prior("worldcup")
-    if args.database:
-        db = FeatureDatabase.load(args.database)
-        feature = db.load_feature()
-    else:
-        feature = load_feature(args.feature)
-        db = load_or_build_default("soccer", feature)
-    cal = Calibrator(db, feature, template)
+    cal = CalibratorSetup("soccer", database=args.database, feature=args.feature, detector=None,
+                          fallback=args.fallback,
+                          fallback_database=args.fallback_database).loaded()
+    template = cal.template
     rng = np.random.default_rng(args.seed)
     rect = (0.0, 0.0, template.length, template.width)
     ious, states, ms, cut_first, wrong_trusted, jit_raw, jit_smooth, center_err = \
@@ -105,7 +99,7 @@ def run(args: argparse.Namespace) -> int:
     ious, ms = np.array(ious), np.array(ms)
     tracking = np.array([st == TRACKING for st in states])
     print(f"{args.sequences} sequences x {args.frames} frames (1280x720, {FPS:g} fps), "
-          f"database {len(db)} poses ({feature.name})")
+          f"{describe_databases(cal)}")
     print(f"IoU_part mean {100 * ious.mean():.2f} %, median {100 * np.median(ious):.2f} %")
     print("states: " + ", ".join(f"{k} {states.count(k)}" for k in sorted(set(states))))
     print(f"cuts: first frame right (IoU_part >= 0.95, trusted) in {sum(cut_first)} of "

@@ -26,6 +26,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--features", nargs="+", default=["deep", "hog"], help="features to compare")
     p.add_argument("--database", nargs="*", default=[], help="database per feature (same "
                    "order); default: each feature's cached default soccer database")
+    p.add_argument("--fallback", help="feature of a second database searched when a frame's "
+                   "answer is not trusted (e.g. hog-pca, as `sportscal calibrate` does for "
+                   "soccer); default: none, each feature alone")
     p.add_argument("--every", type=int, default=1, help="use every k-th frame (default all)")
     p.add_argument("--seed", type=int, default=0, help="corruption seed")
 
@@ -51,7 +54,11 @@ def run(args: argparse.Namespace) -> int:
         else:
             feature = load_feature(name)
             db = load_or_build_default("soccer", feature)
-        cal = Calibrator(db, feature, template)
+        fallback = None
+        if args.fallback and args.fallback != feature.name:
+            fb = load_or_build_default("soccer", args.fallback)
+            fallback = Calibrator(fb, fb.load_feature(), template)
+        cal = Calibrator(db, feature, template, fallback=fallback)
         for corrupt in (False, True):
             rng = np.random.default_rng(args.seed)
             rows, timings = [], []
@@ -65,7 +72,9 @@ def run(args: argparse.Namespace) -> int:
                              *_iou_pair(cam_h, h_true), est.ok, est.confidence))
                 timings.append(est.timing_ms)
             r = np.array(rows, dtype=np.float64)
-            label = f"{feature.name} ({len(db)} poses), {'corrupted' if corrupt else 'clean'}"
+            label = (f"{feature.name} ({len(db)} poses{'' if fallback is None else ', fallback '}"
+                     f"{'' if fallback is None else fallback.feature.name}), "
+                     f"{'corrupted' if corrupt else 'clean'}")
             print(f"\n{label}: ok (trusted) {100 * r[:, 6].mean():.1f} % of frames")
             print(f"  retrieval   IoU_part {stats(r[:, 0])}   IoU_whole {stats(r[:, 1])}")
             print(f"  homography  IoU_part {stats(r[:, 2])}   IoU_whole {stats(r[:, 3])}")

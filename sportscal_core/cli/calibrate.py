@@ -11,7 +11,7 @@ from pathlib import Path
 
 import cv2
 
-from ..calibrator_setup import CalibratorSetup
+from ..calibrator_setup import CalibratorSetup, add_fallback_arguments
 from ..features import FEATURE_NAMES
 from ..fields import available_sports
 from ..results import estimate_to_json
@@ -34,6 +34,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
                                       "cached default of the sport (built on first use)")
     p.add_argument("--feature", help=f"{' | '.join(FEATURE_NAMES)} | weights.pt (without "
                                      "--database; default: the sport's, see DEFAULT_FEATURE)")
+    add_fallback_arguments(p)
     p.add_argument("--detector", default="classical", help="marking detector for RGB frames")
     p.add_argument("--workers", type=int, default=1, help="parallel processes (default 1)")
     p.add_argument("--sequence", action="store_true",
@@ -127,7 +128,8 @@ def run(args: argparse.Namespace) -> int:
     if args.workers < 1:
         raise ValueError("--workers must be at least 1")
     setup = CalibratorSetup(args.sport, args.prior, args.database, args.feature,
-                            None if args.edges else args.detector)
+                            None if args.edges else args.detector,
+                            fallback=args.fallback, fallback_database=args.fallback_database)
     setup.check()  # fail fast (missing database, unknown feature) before any work
     out = open(args.output, "w") if args.output else sys.stdout
     jobs = [(p, args.edges) for p in paths]

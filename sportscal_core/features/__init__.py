@@ -19,7 +19,8 @@ from .siamese import (SiameseBranch, SiameseFeature, bundled_weights, load_siame
                       recorded_file, save_siamese)
 
 __all__ = ["EdgeFeature", "HogFeature", "PcaFeature", "SiameseBranch", "SiameseFeature",
-           "FEATURE_NAMES", "DEFAULT_FEATURE", "default_feature", "load_feature", "fit_pca",
+           "FEATURE_NAMES", "DEFAULT_FEATURE", "DEFAULT_FALLBACK", "default_feature",
+           "default_fallback", "load_feature", "fit_pca",
            "load_pca", "save_pca", "bundled_projection", "load_siamese", "save_siamese", "bundled_weights", "prepare_edges",
            "l2_normalise"]
 
@@ -34,7 +35,8 @@ against 92.1 deep), volleyball (92.5 against 88.6) and ice hockey (95.5 against 
 siamese network for basketball (95.9 against HOG 94.8). HOG matches the edge image itself,
 which holds up better than the siamese feature (trained on pose similarity) when the camera
 stands metres from where the database was rendered, a large share of the distance to an
-indoor court. Soccer keeps the siamese network: ``hog-pca`` calibrates as well on WorldCup
+indoor court. Soccer keeps the siamese network first (with ``hog-pca`` as its
+:data:`DEFAULT_FALLBACK`): ``hog-pca`` alone calibrates as well on WorldCup
 (clean 99.1 either; corrupted 98.7 against 97.9) and better 9-10 m away (91.4 against 89.7),
 but it trusts fewer frames of the bundled match bag through the detector (233 of 250 against
 239, same IoU) and costs 0.6-1 ms more per frame (100k poses: 8.5-8.7 ms median against 7.9
@@ -49,6 +51,20 @@ _BUNDLED = {"deep": (bundled_weights, load_siamese, "siamese weights", "train-fe
 def default_feature(sport: str) -> str:
     """Name of :data:`DEFAULT_FEATURE` of ``sport`` (``"deep"`` for sports not listed)."""
     return DEFAULT_FEATURE.get(sport, "deep")
+
+
+DEFAULT_FALLBACK = {"soccer": "hog-pca"}
+"""The feature of a second database a sport searches when its first answer is not trusted
+(:class:`~sportscal_core.pipeline.Calibrator` ``fallback``). Soccer: the siamese answer
+first (fast, and through the tracker it trusts the most frames of the bundled bag), PCA-HOG
+where that fails: every bag frame calibrated alone from detector edges 89.9 -> 97.7 mean
+IoU_part (192 -> 221 trusted), WorldCup corrupted 97.85 -> 98.46, no more wrong answers
+trusted."""
+
+
+def default_fallback(sport: str) -> str | None:
+    """Name of :data:`DEFAULT_FALLBACK` of ``sport`` (None: no fallback)."""
+    return DEFAULT_FALLBACK.get(sport)
 
 
 
