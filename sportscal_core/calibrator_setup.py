@@ -80,8 +80,13 @@ class CalibratorSetup:
         name = self.fallback_feature()
         if name is None:
             return None
-        db = (FeatureDatabase.load(self.fallback_database) if self.fallback_database
-              else load_or_build_default(self.sport, name, prior=self.prior))
+        try:
+            db = (FeatureDatabase.load(self.fallback_database) if self.fallback_database
+                  else load_or_build_default(self.sport, name, prior=self.prior))
+        except ValueError as exc:
+            raise ValueError(f"fallback {name!r}: {exc}") from exc
+        except FileNotFoundError as exc:
+            raise FileNotFoundError(f"fallback {name!r}: {exc}") from exc
         if db.sport != self.sport:
             raise ValueError(f"fallback database {self.fallback_database} is for {db.sport}, "
                              f"not {self.sport}")

@@ -105,6 +105,20 @@ def test_fallback_answers_where_the_first_database_cannot(calibrator):
                    fallback=Calibrator(volley, volley.load_feature(), load_template("volleyball")))
 
 
+def test_which_setups_get_a_fallback():
+    from sportscal_core.calibrator_setup import CalibratorSetup as S
+    assert S("soccer").fallback_feature() == "hog-pca"
+    assert S("soccer", feature="hog-pca").fallback_feature() is None  # the same feature
+    assert S("soccer", fallback="none").fallback_feature() is None
+    assert S("soccer", database="a.npz").fallback_feature() is None  # a given one: alone
+    assert S("soccer", database="a.npz", fallback_database="b.npz").fallback_feature() == \
+        "hog-pca"
+    assert S("tennis").fallback_feature() is None
+    assert S("tennis", fallback="deep").fallback_feature() == "deep"
+    with pytest.raises(FileNotFoundError, match="no such database"):
+        S("soccer", fallback_database="/nonexistent/b.npz").check()
+
+
 def test_no_field_is_refused_not_guessed(calibrator):
     est = calibrator.calibrate(np.zeros((720, 1280), np.uint8))
     assert not est.ok and est.reason == "no field markings" and est.homography is None
