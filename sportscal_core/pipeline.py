@@ -2,8 +2,10 @@
 
 Retrieve the k nearest database poses by edge feature, refine them all at once on the coarse
 truncated distance image and the best through the finer levels (Lucas-Kanade,
-:mod:`sportscal_core.refine`), and keep the best aligned. Confidence comes from the alignment itself: the share of model marking points on an
-observed edge (precision) and of observed edge pixels on the model (recall).
+:mod:`sportscal_core.refine`), and keep the best aligned; when that answer is not trusted and
+a fallback database (another feature) is given, do the same with it and keep the better.
+Confidence comes from the alignment itself: the share of model marking points on an observed
+edge (precision) and of observed edge pixels on the model (recall).
 """
 from __future__ import annotations
 

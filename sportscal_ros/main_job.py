@@ -1,11 +1,11 @@
 """``sportscal-main-job``: the bundled soccer bag through the ROS nodes, end to end.
 
 1. the database: ``--database`` / ``$SPORTSCAL_DATABASE``, else the calibrator's default
-   (``sport``/``feature``/``prior`` of the parameter file, an empty feature meaning the sport's
-   default; built once into the cache on first use, which takes minutes; ``deep`` falls back to ``hog`` when the bundled siamese
-   weights are missing, with a warning);
-   The calibrator's fallback database (``fallback_feature``, soccer: ``hog-pca``) is built
-   here too when the default database is used;
+   (``sport``/``feature``/``prior`` of the parameter file, an empty feature meaning the
+   sport's default; built once into the cache on first use, which takes minutes; ``deep``
+   falls back to ``hog`` when the bundled siamese weights are missing, with a warning). The
+   calibrator's fallback database (``fallback_feature``, soccer: ``hog-pca``) is built here
+   too when the default database is used;
 2. ``detector`` and ``calibrator`` (the venv's console scripts) as two processes in namespace
    ``/camera`` with ``config/sportscal.yaml`` and ``compressed:=true``;
 3. ``sportscal-bag play`` of ``bags/soccer_synthetic`` (``/camera/image/compressed``);
@@ -104,8 +104,9 @@ def default_database(sport: str, feature: str, prior: str | None, what: str) -> 
     if path.is_file():
         log(f"default {what}: {path}")
     else:
+        hint = " (set SPORTSCAL_DATABASE to use another)" if what == "database" else ""
         log(f"building the default {sport} {what} ({feature}) once into {path}; this takes "
-            f"minutes (set SPORTSCAL_DATABASE to use another)")
+            f"minutes{hint}")
     t0 = time.perf_counter()
     db = load_or_build_default(sport, feature, prior=prior, progress=sys.stderr.isatty())
     log(f"{what} ready: {len(db)} poses, {feature} ({time.perf_counter() - t0:.1f} s)")

@@ -15,8 +15,9 @@ from pathlib import Path
 import cv2
 import numpy as np
 
+from ..calibrator_setup import CalibratorSetup
 from ..database import build_database
-from ..features import default_fallback, load_feature
+from ..features import load_feature
 from ..fields import available_sports, load_template
 from ..metrics import iou_part
 from ..pipeline import Calibrator
@@ -64,10 +65,10 @@ def run(args: argparse.Namespace) -> int:
     print(f"database: {len(db)} poses at the mean centre {np.round(prior.center_mean, 2)} m "
           f"({args.sport}, prior {prior.name}, feature {feature.name}), built in "
           f"{time.perf_counter() - t0:.1f} s")
-    name = default_fallback(args.sport) if args.fallback == "default" else \
-        (None if args.fallback == "none" else args.fallback)
+    name = CalibratorSetup(args.sport, feature=feature.name,
+                           fallback=args.fallback).fallback_feature()
     fallback = None
-    if name is not None and name != feature.name:
+    if name is not None:
         fb = build_database(load_feature(name, args.sport), at_mean, template, args.db_size,
                             args.seed, progress=True)
         fallback = Calibrator(fb, fb.load_feature(), template)

@@ -72,8 +72,8 @@ def run(args: argparse.Namespace) -> int:
                              *_iou_pair(cam_h, h_true), est.ok, est.confidence))
                 timings.append(est.timing_ms)
             r = np.array(rows, dtype=np.float64)
-            label = (f"{feature.name} ({len(db)} poses{'' if fallback is None else ', fallback '}"
-                     f"{'' if fallback is None else fallback.feature.name}), "
+            with_fallback = "" if fallback is None else f", fallback {fallback.feature.name}"
+            label = (f"{feature.name} ({len(db)} poses{with_fallback}), "
                      f"{'corrupted' if corrupt else 'clean'}")
             print(f"\n{label}: ok (trusted) {100 * r[:, 6].mean():.1f} % of frames")
             print(f"  retrieval   IoU_part {stats(r[:, 0])}   IoU_whole {stats(r[:, 1])}")

@@ -10,7 +10,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("fit-pca", help="fit the PCA projection of the hog-pca feature",
                        description="Render edge images of cameras drawn from a venue prior, "
                                    "compute their HOG features and keep the first principal "
-                                   "components (seeded; about a minute for 20000 images).")
+                                   "components (seeded; 83-92 s for 20000 images on 2 cores).")
     p.add_argument("--sport", default="soccer", choices=available_sports())
     p.add_argument("--prior", help="venue prior name or YAML (default: the sport's bundled one)")
     p.add_argument("--samples", type=int, default=20_000, help="edge images (default 20000)")

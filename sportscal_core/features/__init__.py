@@ -20,9 +20,9 @@ from .siamese import (SiameseBranch, SiameseFeature, bundled_weights, load_siame
 
 __all__ = ["EdgeFeature", "HogFeature", "PcaFeature", "SiameseBranch", "SiameseFeature",
            "FEATURE_NAMES", "DEFAULT_FEATURE", "DEFAULT_FALLBACK", "default_feature",
-           "default_fallback", "load_feature", "fit_pca",
-           "load_pca", "save_pca", "bundled_projection", "load_siamese", "save_siamese", "bundled_weights", "prepare_edges",
-           "l2_normalise"]
+           "default_fallback", "load_feature", "fit_pca", "load_pca", "save_pca",
+           "bundled_projection", "load_siamese", "save_siamese", "bundled_weights",
+           "prepare_edges", "l2_normalise"]
 
 FEATURE_NAMES = ("deep", "hog", "hog-pca")
 """Names :func:`load_feature` knows besides weight-file paths."""
@@ -65,7 +65,6 @@ trusted."""
 def default_fallback(sport: str) -> str | None:
     """Name of :data:`DEFAULT_FALLBACK` of ``sport`` (None: no fallback)."""
     return DEFAULT_FALLBACK.get(sport)
-
 
 
 def load_feature(spec: str | Path | Mapping[str, Any] | None = None,

@@ -4,8 +4,8 @@ HOG of a 320 x 180 distance image has 4,320 dimensions: a 100k database would ho
 and a query would take ~50 ms on two cores. Projected onto its first principal components
 (fitted on edge images rendered from the venue prior, ``sportscal fit-pca``) and
 L2-normalised again, it keeps its retrieval (``bench synthetic --sport tennis``, 200 frames
-within 5 m: IoU_part 98.6 % with 128 dims against 99.0 % with all 4,320; 90 % of the
-variance) at 51 MB per 100k poses and ~2 ms per query.
+within 5 m: IoU_part 98.6 % with 128 dims against 99.0 % with all 4,320; the bundled
+projections keep 74-87 % of the variance) at 51 MB per 100k poses and ~1-2 ms per query.
 
 Projection files (``.npz``): ``mean`` (D,) float32, ``basis`` (D, d) float16 (columns are
 the principal directions), ``meta`` (JSON: base feature description, sport, prior, samples,
