@@ -3,13 +3,15 @@
 A prior is a small YAML file (``sportscal_core/priors/NAME.yaml`` or any path) with keys
 ``sport``, ``image_size`` [w, h] px, ``center_mean_m`` / ``center_std_m`` [x, y, z] (field
 frame, metres), ranges ``pan_deg``, ``tilt_deg``, ``roll_deg`` [lo, hi] (degrees, for people
-editing them) and ``focal_length_px`` [lo, hi], and optionally ``view_region_m``
-[x0, y0, x1, y1]: where a broadcast camera aims (the point its optical axis meets the
-ground). In code every angle is radians. The camera pose engine samples centres from
-N(mean, std^2) and the rest uniformly (paper, Sec. IV-B), drawing again cameras that aim
-outside the view region: the ranges alone also draw views a broadcast camera never shows
-(45 % of the WorldCup ranges' draws aim off the pitch; 6 % of the 209 real frames do, by at
-most 35 m).
+editing them) and ``focal_length_px`` [lo, hi], and optionally ``view_region_m`` [x0, y0, x1, y1]: where a
+broadcast camera aims (the point its optical axis meets the ground), and
+``min_view_width_m``: the narrowest stretch of ground a main camera keeps in the picture,
+measured across the picture's centre row at that aim point (|aim - C| * width / f). In code
+every angle is radians. The camera pose engine samples centres from N(mean, std^2) and the
+rest uniformly (paper, Sec. IV-B), drawing again cameras that aim outside the view region or
+frame less than the minimum width: the ranges alone also draw views a broadcast camera never
+shows (45 % of the WorldCup ranges' draws aim off the pitch; 6 % of the 209 real frames do,
+by at most 35 m; none of them spans less than 22 m across its centre row).
 """
 from __future__ import annotations
 
@@ -48,14 +50,16 @@ class VenuePrior:
     focal_range: tuple[float, float]
     view_region: tuple[float, float, float, float] | None = None
     """(x0, y0, x1, y1) m: the ground box a camera aims into; None: anywhere."""
+    min_view_width: float | None = None
+    """m: least ground width across the picture's centre row at the aim point; None: any."""
 
     def sample(self, n: int, seed: int = 0,
                center: np.ndarray | Callable[[np.random.Generator, int], np.ndarray] | None
                = None) -> CameraBatch:
         """N cameras drawn reproducibly from ``seed``. ``center``: None draws centres from
         the prior's normal, (3,) or (n, 3) pins them, a function (rng, k) -> (k, 3) draws
-        them its own way. A camera that aims outside the view region is drawn again (a
-        pinned centre stays); ValueError if almost no draw aims inside it."""
+        them its own way. A camera the prior does not keep (``keeps``) is drawn again (a
+        pinned centre stays); ValueError if almost no draw is kept."""
         rng = np.random.default_rng(seed)
         pinned = (None if center is None or callable(center)
                   else np.broadcast_to(np.asarray(center, dtype=np.float64), (n, 3)))
@@ -77,7 +81,7 @@ class VenuePrior:
                                      rng.uniform(*self.tilt_range, k),
                                      rng.uniform(*self.roll_range, k),
                                      c])
-            inside = self.aims_inside(draws).reshape(len(todo), tries)
+            inside = self.keeps(draws).reshape(len(todo), tries)
             hit = inside.any(axis=1)
             first = inside.argmax(axis=1)[hit]
             a[todo[hit]] = draws.reshape(len(todo), tries, 7)[hit, first]
@@ -85,18 +89,25 @@ class VenuePrior:
             if not len(todo):
                 return CameraBatch.from_array(a, self.image_size)
         raise ValueError(f"prior {self.name!r}: too few draws aim into view_region_m "
-                         f"{self.view_region} (check it against the ranges)")
+                         f"{self.view_region} with min_view_width_m {self.min_view_width} "
+                         f"(check them against the ranges)")
 
-    def aims_inside(self, cameras: np.ndarray) -> np.ndarray:
+    def keeps(self, cameras: np.ndarray) -> np.ndarray:
         """(n,) bool: which cameras (n, 7: f, pan, tilt, roll, centre) aim into the view
-        region (all of them without one)."""
-        if self.view_region is None:
-            return np.ones(len(cameras), dtype=bool)
+        region and frame at least the minimum width (all of them without either)."""
+        keep = np.ones(len(cameras), dtype=bool)
+        if self.view_region is None and self.min_view_width is None:
+            return keep
         g = aim_points(cameras[:, 1], cameras[:, 2], cameras[:, 3], cameras[:, 4:7],
                        BASE_TILT_LEVEL)
-        x0, y0, x1, y1 = self.view_region
         with np.errstate(invalid="ignore"):
-            return (g[:, 0] >= x0) & (g[:, 0] <= x1) & (g[:, 1] >= y0) & (g[:, 1] <= y1)
+            if self.view_region is not None:
+                x0, y0, x1, y1 = self.view_region
+                keep &= (g[:, 0] >= x0) & (g[:, 0] <= x1) & (g[:, 1] >= y0) & (g[:, 1] <= y1)
+            if self.min_view_width is not None:  # an axis above the horizon frames "infinity"
+                width = view_widths(cameras[:, 0], g, cameras[:, 4:7], self.image_size)
+                keep &= ~(width < self.min_view_width)
+        return keep
 
     def to_dict(self) -> dict:
         """The YAML form (degrees for angles), e.g. to store with a database."""
@@ -107,7 +118,9 @@ class VenuePrior:
                 "tilt_deg": np.degrees(self.tilt_range).tolist(),
                 "roll_deg": np.degrees(self.roll_range).tolist(),
                 "focal_length_px": list(self.focal_range),
-                **({"view_region_m": list(self.view_region)} if self.view_region else {})}
+                **({"view_region_m": list(self.view_region)} if self.view_region else {}),
+                **({"min_view_width_m": self.min_view_width}
+                   if self.min_view_width is not None else {})}
 
     @classmethod
     def from_dict(cls, d: dict, name: str) -> "VenuePrior":
@@ -142,9 +155,26 @@ class VenuePrior:
                 raise ValueError(f"prior {name!r}: view_region_m must be [x0, y0, x1, y1] "
                                  f"with x0 < x1 and y0 < y1, got {region!r}")
             region = tuple(float(v) for v in r)
+        width = d.get("min_view_width_m")
+        if width is not None:
+            if (isinstance(width, bool) or not isinstance(width, (int, float))
+                    or not np.isfinite(width) or width <= 0):
+                raise ValueError(f"prior {name!r}: min_view_width_m must be a positive number "
+                                 f"of metres, got {width!r}")
+            width = float(width)
         return cls(name, d["sport"], (size[0], size[1]), vec3("center_mean_m"), std,
                    tuple(np.radians(pan)), tuple(np.radians(tilt)), tuple(np.radians(roll)),
-                   focal, region)
+                   focal, region, width)
+
+
+def view_widths(focal_length: np.ndarray, aim: np.ndarray, center: np.ndarray,
+                image_size: ImageSize) -> np.ndarray:
+    """(n,) m: the ground width the picture's centre row spans at the aim point,
+    |aim - C| * image width / f (exact for a level horizon), for focal lengths (n,) px, aim
+    points (n, 2) and centres (n, 3) m in the field frame; NaN where the axis misses the
+    ground."""
+    ground = np.column_stack([aim, np.zeros(len(aim))])
+    return np.linalg.norm(ground - center, axis=1) * image_size[0] / focal_length
 
 
 def available_priors() -> tuple[str, ...]:

@@ -9,7 +9,8 @@ import pytest
 from sportscal_core.camera import aim_points
 from sportscal_core.fields import available_sports
 from sportscal_core.metrics import load_worldcup_homographies
-from sportscal_core.prior import DEFAULT_PRIOR, VenuePrior, available_priors, load_prior
+from sportscal_core.prior import (DEFAULT_PRIOR, VenuePrior, available_priors, load_prior,
+                                  view_widths)
 
 WORLDCUP = Path(__file__).resolve().parents[1].parent / "shared" / "data" / "worldcup2014"
 
@@ -82,6 +83,44 @@ def test_worldcup_view_region_holds_the_real_views():
         assert x0 < g[0] / g[2] < x1 and y0 < g[1] / g[2] < y1
 
 
+def _centre_row_widths(cams) -> np.ndarray:
+    """Ground distance (m) between the left and right ends of the picture's centre row."""
+    out = []
+    for i in range(len(cams)):
+        w, h = cams[i].image_size
+        g = np.linalg.solve(cams[i].homography, [[0.0, w], [h / 2, h / 2], [1.0, 1.0]])
+        g = g[:2] / g[2]
+        out.append(np.linalg.norm(g[:, 0] - g[:, 1]))
+    return np.array(out)
+
+
+def test_cameras_frame_at_least_the_minimum_width():
+    p = load_prior("volleyball")
+    assert p.min_view_width == 18.0
+    free = dataclasses.replace(p, min_view_width=None).sample(500, seed=3)
+    assert (_centre_row_widths(free) < 18.0).mean() > 0.5  # the ranges alone zoom closer
+    cams = p.sample(500, seed=3)
+    widths = _centre_row_widths(cams)
+    assert widths.min() >= 18.0 * 0.99  # exact for a level horizon; roll here <= 0.5 deg
+    np.testing.assert_allclose(
+        view_widths(cams.focal_length, _aims(cams), cams.center, p.image_size), widths,
+        rtol=0.01)
+    x0, y0, x1, y1 = p.view_region
+    g = _aims(cams)
+    assert np.all((g[:, 0] >= x0) & (g[:, 0] <= x1) & (g[:, 1] >= y0) & (g[:, 1] <= y1))
+
+
+def test_real_worldcup_views_span_at_least_22_m():
+    f = WORLDCUP / "train_val_homographies.json"
+    if not f.is_file():
+        pytest.skip("no WorldCup data")
+    widths = []
+    for h in load_worldcup_homographies(f).values():
+        g = np.linalg.solve(h, [[0.0, 1280.0], [360.0, 360.0], [1.0, 1.0]])
+        widths.append(np.linalg.norm(g[:2, 0] / g[2, 0] - g[:2, 1] / g[2, 1]))
+    assert 21.5 < min(widths) < 23.0
+
+
 def test_a_region_no_camera_can_aim_into_is_refused():
     p = dataclasses.replace(load_prior("worldcup"), view_region=(0.0, -80.0, 10.0, -70.0))
     with pytest.raises(ValueError, match="view_region_m"):
@@ -94,6 +133,7 @@ def test_round_trip_through_dict_and_yaml_file(tmp_path):
     np.testing.assert_allclose(q.center_mean, p.center_mean)
     np.testing.assert_allclose(q.pan_range, p.pan_range)
     assert q.view_region == p.view_region is not None
+    assert q.min_view_width == p.min_view_width is not None
     f = tmp_path / "venue.yaml"
     f.write_text((Path(__file__).resolve().parents[1] / "sportscal_core/priors/volleyball.yaml")
                  .read_text())
@@ -108,6 +148,9 @@ def test_round_trip_through_dict_and_yaml_file(tmp_path):
     ("sport: soccer\nimage_size: [1280, 720]\npan_deg: [-1, 1]\ntilt_deg: [-9, -5]\n"
      "roll_deg: [0, 0]\nfocal_length_px: [900, 5000]\ncenter_mean_m: [0, 0, 9]\n"
      "center_std_m: [1, 1, 1]\nview_region_m: [5, 0, 1, 9]\n", "view_region_m"),
+    ("sport: soccer\nimage_size: [1280, 720]\npan_deg: [-1, 1]\ntilt_deg: [-9, -5]\n"
+     "roll_deg: [0, 0]\nfocal_length_px: [900, 5000]\ncenter_mean_m: [0, 0, 9]\n"
+     "center_std_m: [1, 1, 1]\nmin_view_width_m: -3\n", "min_view_width_m"),
 ])
 def test_bad_prior_files_are_refused_with_the_path(tmp_path, text, match):
     f = tmp_path / "bad.yaml"

@@ -163,18 +163,37 @@ def test_soft_ramp_scales_with_resolution():
 # --------------------------------------------------------------------------- scene content
 
 
+def _net_mask(f: SyntheticFrame, sport: str) -> np.ndarray:
+    """Where the net across the middle of a volleyball or tennis court (an occluder, posts
+    and antennas included: x = L / 2, 1 m beyond the sidelines, up to 3.3 m) is in the
+    picture; nothing for other sports."""
+    mask = np.zeros((720, 1280), np.uint8)
+    if sport in ("volleyball", "tennis"):
+        t = load_template(sport)
+        x, y0, y1 = t.length / 2, -1.5, t.width + 1.5
+        q = np.array([[x, y0, 0, 1], [x, y1, 0, 1], [x, y1, 3.3, 1], [x, y0, 3.3, 1]]) @ f.camera.P.T
+        if np.all(q[:, 2] > 0):
+            cv2.fillPoly(mask, [np.round(q[:, :2] / q[:, 2:]).astype(np.int32)], 255)
+    return mask
+
+
 def test_players_stand_where_the_camera_projects_them(frames):
     checked = 0
     for sp, fl in frames.items():
         for f in fl:
             P = f.camera.P
+            net = _net_mask(f, sp)
             pix = [figure_pixels(P, fg) for fg in f.figures]
             for i, (F, T, z) in enumerate(pix):
                 hp = float(np.hypot(*(T - F)))
                 if hp < 14 or not (5 < F[0] < 1275 and 5 < T[0] < 1275 and 110 < T[1] and F[1] < 715):
                     continue
-                # isolated figures only (no other figure within 1.5 heights)
+                # isolated figures only (no other figure within 1.5 heights, clear of the net)
                 if any(j != i and np.hypot(*(pix[j][0] - F)) < 1.5 * hp for j in range(len(pix))):
+                    continue
+                box = net[max(0, int(T[1] - 0.3 * hp)):int(F[1] + 0.3 * hp),
+                          max(0, int(min(F[0], T[0]) - 0.1 * hp)):int(max(F[0], T[0]) + 0.1 * hp) + 1]
+                if box.any():
                     continue
                 # torso centre is an occluder; the occluder column spans foot to head
                 c = F + 0.67 * (T - F)

@@ -12,3 +12,6 @@ focal_length_px: [700.0, 3500.0]
 # Where the camera aims (optical axis on the ground): the court plus 2 m, as a broadcast
 #   camera keeps the play in view (assumed: no real footage of this sport is bundled).
 view_region_m: [-2.0, -2.0, 30.0, 17.0]
+# Framing: a main camera keeps at least the half court where play is in the picture: 14 m of
+#   ground across the centre row at the aim point (assumed, like the view region).
+min_view_width_m: 14.0

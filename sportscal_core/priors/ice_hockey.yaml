@@ -12,3 +12,6 @@ focal_length_px: [800.0, 4000.0]
 # Where the camera aims (optical axis on the ground): the rink plus 2 m, as a broadcast
 #   camera keeps the play in view (assumed: no real footage of this sport is bundled).
 view_region_m: [-2.0, -2.0, 62.0, 32.0]
+# Framing: a main camera keeps a stretch of play in the picture, at least a quarter of the
+#   rink's length (15 m) across the centre row at the aim point (assumed, like the view region).
+min_view_width_m: 15.0

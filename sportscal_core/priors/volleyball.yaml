@@ -13,3 +13,7 @@ focal_length_px: [800.0, 3500.0]
 # Where the camera aims (optical axis on the ground): the court plus 2 m, as a broadcast
 #   camera keeps the play in view (assumed: no real footage of this sport is bundled).
 view_region_m: [-2.0, -2.0, 20.0, 11.0]
+# Framing: the paper's volleyball frames (the group-activity dataset of Ibrahim et al., CVPR
+#   2016) annotate all 12 players in every frame, so its main camera keeps the court's whole
+#   18 m length in the picture: at least 18 m of ground across the centre row at the aim point.
+min_view_width_m: 18.0
