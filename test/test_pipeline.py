@@ -232,6 +232,7 @@ def test_bench_commands_run_and_print_figures(database, tmp_path):
     assert out.returncode == 0, out.stderr
     assert "|d| 0-5 m" in out.stdout and "refined" in out.stdout
     assert "fallback database: 300 poses" in out.stdout  # soccer's default fallback, hog-pca
+    assert "camera vs output homography" in out.stdout
     assert (tmp_path / "synthetic_soccer_hog+hog-pca.png").is_file()
     out = run_cli("bench", "timing", "--database", str(db_path), "--n", "5")
     assert out.returncode == 0, out.stderr

@@ -2,8 +2,9 @@
 cameras displaced by |d| up to 10 m, IoU_part against |d| for retrieval alone and refined.
 
 Prints a table per 1 m bin of |d| (all test frames, and the informative ones whose view
-determines a camera: at least 3 aligned markings, 1 per line and 2 per curve) and writes a
-PNG plot like the paper's Fig. 4.
+determines a camera: at least 3 aligned markings, 1 per line and 2 per curve), how well the
+refined camera's own homography agrees with the output homography, and writes a PNG plot
+like the paper's Fig. 4.
 """
 from __future__ import annotations
 
@@ -84,11 +85,13 @@ def run(args: argparse.Namespace) -> int:
         est = cal.calibrate(edges)
         refined = iou_part(est.homography, h_true, FRAME_SIZE, rect) \
             if est.homography is not None else 0.0
+        agree = iou_part(est.camera.homography, est.homography, FRAME_SIZE, rect) \
+            if est.camera is not None and est.homography is not None else np.nan
         rows.append((dist[i], informative, iou_part(retrieved, h_true, FRAME_SIZE, rect),
-                     refined, est.ok))
+                     refined, est.ok, agree))
         timings.append(est.timing_ms)
     r = np.array(rows, dtype=np.float64)
-    d, info, ret, ref, ok = r.T
+    d, info, ret, ref, ok, agree = r.T
     info, ok = info > 0, ok > 0
     print(f"test cameras: {len(r)} ({info.sum()} informative), |d| drawn uniform in 0..."
           f"{args.max_distance:g} m (again where the camera cannot aim into the view region);"
@@ -105,6 +108,9 @@ def run(args: argparse.Namespace) -> int:
         print(f"|d| {lo:g}-{hi:g} m: retrieval {stats(ret[m])}, refined {stats(ref[m])}, "
               f"refined informative {stats(ref[m & info])}, ok {100 * ok[m].mean():.1f} %, "
               f"IoU of ok frames {stats(ref[m & ok])}")
+    has = ~np.isnan(agree)
+    print(f"camera vs output homography (IoU_part of the refined camera's own homography "
+          f"against the output one, {has.sum()} frames): {stats(agree[has])}")
     print("\n".join(timing_table(timings)))
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
