@@ -152,6 +152,8 @@ class Calibrator:
             return False, "implausible camera roll", conf
         if conf < self.config.confidence_threshold:
             return False, "low confidence", conf
+        if a.contradicted:
+            return False, "markings matched to the wrong lines", conf
         return True, "", conf
 
     def estimate(self, a: Alignment, timing: dict, state: str) -> CameraEstimate:

@@ -38,7 +38,7 @@ import numpy as np
 from .alignment_kernel import (CAMERA, HOMOGRAPHY, align_batch, lm_batch,
                                points_near_view, ptz_homographies)
 from .camera import CameraBatch, PTZCamera
-from .engine import truncated_distance
+from .engine import render_edges, truncated_distance
 from .fields import FieldTemplate
 
 FIELD_MAP_RESOLUTION_M = 0.05
@@ -95,6 +95,18 @@ class RefineConfig:
     """Weight of the backward term relative to the forward term."""
     free_center: bool = True
     """Let the camera centre move in the stages that free it (False: never)."""
+    missing_support: float = 0.2
+    missing_line_px: float = 150.0
+    unexplained_px: float = 250.0
+    unexplained_tol_px: float = 8.0
+    """A pose contradicts its edges (``Alignment.contradicted``) when a template marking at
+    least ``missing_line_px`` long in view has under ``missing_support`` of its points on
+    an observed edge and, at the same time, observed edges farther than
+    ``unexplained_tol_px`` from every template marking run ``unexplained_px`` or more (px of
+    a 1280-wide frame): the lines were matched to the wrong ones (a tennis alley or a
+    volleyball court shifted by one line). Either alone is common on right poses: a net
+    hides the volleyball centre line from the camera at the net, clutter and ad boards make
+    unexplained edges."""
 
 
 @dataclass(frozen=True)
@@ -119,6 +131,11 @@ class Alignment:
     cost: float             # final robust cost (0 perfect, 1 nothing aligned)
     visible_points: int     # template marking points in view
     structure: int          # aligned markings: 1 per straight line, 2 per curve
+    missing_line_px: float = 0.0  # longest template marking in view nothing observed
+    #                               supports (px at 1280 wide; see RefineConfig)
+    unexplained_px: float = 0.0   # longest stretch of observed edges no marking explains,
+    #                               measured only when a missing line is long enough
+    contradicted: bool = False    # both long enough: matched to the wrong lines
 
 
 def observe(edges: np.ndarray, config: RefineConfig = RefineConfig()) -> "DistancePyramid":
@@ -301,6 +318,25 @@ class _LevelProblem:
         structure = ((counts >= min_points) * self.model.structure).sum(1)
         return prec, rec, res.n_in, structure
 
+    def missing_line(self, res: "_Residuals", m: np.ndarray) -> float:
+        """Longest template marking in view (bounding-box diagonal of its visible points,
+        px at 1280 wide) with under ``config.missing_support`` of them on an observed edge,
+        for the first homography of ``res`` (level homography ``m``); 0 if none."""
+        rf = res.rf[0]
+        vis = np.isfinite(rf)
+        owner = self.owner[vis]
+        n_poly = len(self.model.structure)
+        seen = np.bincount(owner, minlength=n_poly)
+        inlier = self.config.inlier_px * self.level.size[0] / 1280.0
+        on_edge = np.bincount(owner[rf[vis] < inlier], minlength=n_poly)
+        weak = np.flatnonzero((seen > 1) & (on_edge < self.config.missing_support * seen))
+        if not len(weak):
+            return 0.0
+        q = self.points[vis] @ m.T
+        u = q[:, :2] / q[:, 2:3]
+        return float(max(np.hypot(*np.ptp(u[owner == k], axis=0)) for k in weak)
+                     * 1280.0 / self.level.size[0])
+
 
 @dataclass(frozen=True)
 class _Residuals:
@@ -404,9 +440,33 @@ def refine(levels: Sequence[DistanceLevel], template: FieldTemplate,
             m = polished
     res = prob.align(m)
     precision, recall, n_vis, structure = prob.quality(res)
+    missing = prob.missing_line(res, m[0])
+    unexplained = (_unexplained_stretch(level, template, m[0], config)
+                   if missing >= config.missing_line_px else 0.0)
     h = np.linalg.inv(s) @ m[0]
     return Alignment(h / np.linalg.norm(h), cam, float(precision[0]), float(recall[0]),
-                     float(res.cost[0]), int(n_vis[0]), int(structure[0]))
+                     float(res.cost[0]), int(n_vis[0]), int(structure[0]), missing,
+                     unexplained, bool(missing >= config.missing_line_px
+                                       and unexplained >= config.unexplained_px))
+
+
+def _unexplained_stretch(level: DistanceLevel, template: FieldTemplate, m: np.ndarray,
+                         config: RefineConfig) -> float:
+    """Longest connected stretch (bounding-box diagonal, px at 1280 wide) of observed edge
+    pixels farther than ``config.unexplained_tol_px`` from every marking of the template
+    under the level homography ``m``."""
+    w, h = level.size
+    to_1280 = 1280.0 / w
+    model = render_edges(m, template, (w, h), line_width_px=1.0, antialias=False)
+    far = truncated_distance(model, 255.0) > config.unexplained_tol_px / to_1280
+    lit = np.zeros((h, w), np.uint8)
+    xy = np.floor(level.edge_px[:, :2]).astype(np.int64)
+    lit[xy[:, 1], xy[:, 0]] = 1
+    lit = cv2.dilate(lit * far.astype(np.uint8), np.ones((3, 3), np.uint8))
+    n, _, box, _ = cv2.connectedComponentsWithStats(lit, connectivity=8)
+    if n <= 1:
+        return 0.0
+    return float(np.hypot(box[1:, 2] - 2, box[1:, 3] - 2).max() * to_1280)
 
 
 def visible_structure(template: FieldTemplate, h_full: np.ndarray, image_size: tuple[int, int],

@@ -148,9 +148,21 @@ def test_a_rolled_camera_is_not_trusted(calibrator):
         rolled = dataclasses.replace(est.camera, roll=np.radians(roll_deg))
         assert (abs(rolled.horizon_roll) <= calibrator.max_roll) == ok
         a = refine(levels, TEMPLATE, [rolled], RefineConfig(schedule=(), polish_iterations=0))
-        a = dataclasses.replace(a, precision=1.0, recall=1.0, structure=5)  # judge the roll only
+        a = dataclasses.replace(a, precision=1.0, recall=1.0, structure=5,
+                                contradicted=False)  # judge the roll only
         trusted, reason, _ = calibrator.judge(a)
         assert trusted == ok and reason == ("" if ok else "implausible camera roll")
+
+
+def test_a_pose_matched_to_the_wrong_lines_is_not_trusted(calibrator):
+    """An alignment whose edges contradict it (test_refine: a long marking missing and a long
+    observed line unexplained) is refused, with its reason."""
+    cam = informative(1, seed=8)[0]
+    edges = render_edges(cam.homography, TEMPLATE, SIZE, line_width_px=4)
+    a = refine(observe(edges), TEMPLATE, [cam])
+    assert calibrator.judge(a)[:2] == (True, "") and not a.contradicted
+    trusted, reason, _ = calibrator.judge(dataclasses.replace(a, contradicted=True))
+    assert not trusted and reason == "markings matched to the wrong lines"
 
 
 def test_other_resolution_same_aspect(calibrator):

@@ -1,5 +1,7 @@
 """LK refinement on truncated distance images: recovers known perturbations, is robust to
 occlusion and clutter, and reports alignment quality honestly."""
+import dataclasses
+
 import cv2
 import numpy as np
 import pytest
@@ -165,3 +167,28 @@ def test_polish_stays_a_view_of_the_camera(cameras):
     ratio = _area(a.homography) / _area(a.camera.homography)
     limit = RefineConfig().polish_max_area_change
     assert 1 / limit <= ratio <= limit
+
+
+def test_a_pose_matched_to_the_wrong_lines_is_contradicted():
+    """A long marking in view with nothing observed on it is allowed (a net hides one), so is
+    a long observed line no marking explains (clutter); both at once mean the lines were
+    matched to the wrong ones."""
+    t = load_template("volleyball")
+    cam = PTZCamera(1700.0, np.radians(-10.0), np.radians(-22.0), np.array([9.0, -12.0, 7.0]),
+                    SIZE)
+    h = cam.homography
+    attack = dataclasses.replace(t, polylines=(t.polylines[5],),  # the x = 6 m attack line
+                                 line_widths=t.line_widths[5:6])
+    assert np.allclose(attack.polylines[0][:, 0], 6.0)
+    full = render_edges(h, t, SIZE, line_width_px=4)
+    hidden = full.copy()
+    hidden[render_edges(h, attack, SIZE, line_width_px=12) > 0] = 0
+    moved = np.maximum(hidden, render_edges(h @ [[1, 0, 1.5], [0, 1, 0], [0, 0, 1]], attack,
+                                            SIZE, line_width_px=4))
+    for edges, missing, contradicted in ((full, False, False), (hidden, True, False),
+                                         (moved, True, True)):
+        a = refine(observe(edges), t, [cam])
+        assert iou_part(a.homography, h, SIZE, (0.0, 0.0, t.length, t.width)) > 0.99
+        assert (a.missing_line_px >= 150) == missing, a.missing_line_px
+        assert a.contradicted == contradicted, (a.missing_line_px, a.unexplained_px)
+    assert a.unexplained_px >= 250
