@@ -97,7 +97,7 @@ class RefineConfig:
     """Let the camera centre move in the stages that free it (False: never)."""
     missing_support: float = 0.2
     missing_line_px: float = 150.0
-    unexplained_px: float = 250.0
+    unexplained_px: float = 200.0
     unexplained_tol_px: float = 8.0
     """A pose contradicts its edges (``Alignment.contradicted``) when a template marking at
     least ``missing_line_px`` long in view has under ``missing_support`` of its points on
@@ -462,11 +462,14 @@ def _unexplained_stretch(level: DistanceLevel, template: FieldTemplate, m: np.nd
     lit = np.zeros((h, w), np.uint8)
     xy = np.floor(level.edge_px[:, :2]).astype(np.int64)
     lit[xy[:, 1], xy[:, 0]] = 1
-    lit = cv2.dilate(lit * far.astype(np.uint8), np.ones((3, 3), np.uint8))
+    # grow by the tolerance, so a stretch that crosses a marking (and loses the pixels near
+    # it) stays one stretch
+    grow = int(np.ceil(config.unexplained_tol_px / to_1280))
+    lit = cv2.dilate(lit * far.astype(np.uint8), np.ones((2 * grow + 1,) * 2, np.uint8))
     n, _, box, _ = cv2.connectedComponentsWithStats(lit, connectivity=8)
     if n <= 1:
         return 0.0
-    return float(np.hypot(box[1:, 2] - 2, box[1:, 3] - 2).max() * to_1280)
+    return float(np.hypot(box[1:, 2] - 2 * grow, box[1:, 3] - 2 * grow).max() * to_1280)
 
 
 def visible_structure(template: FieldTemplate, h_full: np.ndarray, image_size: tuple[int, int],

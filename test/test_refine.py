@@ -191,4 +191,4 @@ def test_a_pose_matched_to_the_wrong_lines_is_contradicted():
         assert iou_part(a.homography, h, SIZE, (0.0, 0.0, t.length, t.width)) > 0.99
         assert (a.missing_line_px >= 150) == missing, a.missing_line_px
         assert a.contradicted == contradicted, (a.missing_line_px, a.unexplained_px)
-    assert a.unexplained_px >= 250
+    assert a.unexplained_px >= 200
