@@ -2,6 +2,7 @@
 
     sportscal-bag record TOPIC[:TYPE]... -o DIR [--duration S] [--max-messages N]
     sportscal-bag play DIR [--rate R] [--loop | --loops N] [--topics T...] [--wait-subscribers S]
+                  [--min-subscribers N]
     sportscal-bag info DIR [--check] [--json]
     sportscal-bag from-video MATCH.mp4 -o DIR [--fps F] [--compressed | --raw] [--frame-id camera]
     sportscal-bag make-bundled [--out bags] [--force]
@@ -44,6 +45,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--topics", nargs="+", default=None, help="play only these topics")
     p.add_argument("--wait-subscribers", type=float, default=0.0, metavar="S",
                    help="wait up to S seconds for a subscriber on every played topic")
+    p.add_argument("--min-subscribers", type=int, default=1, metavar="N",
+                   help="with --wait-subscribers: wait for N subscribers on each (default 1)")
     p.set_defaults(module="play")
 
     p = sub.add_parser("info", help="topics, types, counts and duration of a bag")

@@ -466,8 +466,10 @@ def run(args) -> int:
                 log(f"error: {name} exited with status {code}:\n{nodes.tail(name)}")
             return 1
         loops = max(1, int(args.loop))
+        # two subscribers: the detector and this job's collector (which matches first)
         play = _script("sportscal-bag") + ["play", str(bag), "--topics", IMAGE_TOPIC,
-                                           "--wait-subscribers", "10", "--rate", str(args.rate)]
+                                           "--wait-subscribers", "10", "--min-subscribers", "2",
+                                           "--rate", str(args.rate)]
         if loops > 1:
             play += ["--loops", str(loops)]
         log(f"playing: {' '.join(play)}")

@@ -177,6 +177,29 @@ def test_truncated_bag_reports_and_keeps_what_is_readable(ros_env, tmp_path):
     assert info["messages"] == kept and rc == 1
 
 
+def test_play_waits_for_the_number_of_subscribers_asked(ros_env, tmp_path):
+    """One subscriber is not enough when two are asked for (the main job's collector matches
+    before the detector): play waits the whole time, says so, then plays anyway."""
+    from geometry_msgs.msg import PoseStamped
+    bag = tmp_path / "small"
+    _write_bag(bag, n=5, size=10)
+    probe = RosProbe(ros_env)
+    try:
+        got = probe.collect(PoseStamped, "/p")
+        play = Proc(console("sportscal-bag") + ["play", str(bag), "--topics", "/p",
+                                                "--wait-subscribers", "3",
+                                                "--min-subscribers", "2"],
+                    ros_env, tmp_path / "play.log")
+        t0 = time.monotonic()
+        assert play.wait(60) == 0, play.output()
+        assert time.monotonic() - t0 > 3.0
+        probe.wait_for(lambda: len(got) >= 5, 5)
+    finally:
+        probe.close()
+    assert "fewer than 2 subscriber(s) after 3 s on /p; playing anyway" in play.output()
+    assert _bag_cli("play", str(bag), "--min-subscribers", "0").returncode != 0
+
+
 def test_not_a_bag(tmp_path):
     (tmp_path / "empty").mkdir()
     proc = _bag_cli("info", str(tmp_path / "empty"))

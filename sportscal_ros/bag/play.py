@@ -5,7 +5,8 @@ Each message's raw CDR bytes are deserialized into the rclpy message class of it
 are kept (divided by ``--rate``). Header stamps are not rewritten. ``--loop`` repeats forever,
 ``--loops N`` N times. Publishers use the QoS the bag recorded (reliable, depth 10 when it
 recorded none). ``--wait-subscribers S`` waits up to S seconds until every played topic has a
-subscriber (otherwise the first frames go out before discovery finishes). A damaged bag plays
+subscriber, ``--min-subscribers N`` until it has N (otherwise the first frames go out before
+discovery finishes: a recorder that matched first does not mean the node under test has). A damaged bag plays
 up to the damage; then the error is printed and the exit status is 1.
 """
 from __future__ import annotations
@@ -36,10 +37,12 @@ def _qos_for(summary):
 
 def play(bag: str | Path, rate: float = 1.0, loop: bool = False, loops: int = 1,
          topics: list[str] | None = None, wait_subscribers: float = 0.0,
-         log=print) -> int:
+         min_subscribers: int = 1, log=print) -> int:
     """Play a bag; returns the exit status (1 when the bag is damaged or unknown types)."""
     if not rate > 0:
         raise ValueError(f"--rate must be positive, got {rate}")
+    if min_subscribers < 1:
+        raise ValueError(f"--min-subscribers must be at least 1, got {min_subscribers}")
     reader = BagReader(bag)
     if reader.error:
         log(f"play: warning: {reader.error}")
@@ -77,13 +80,13 @@ def play(bag: str | Path, rate: float = 1.0, loop: bool = False, loops: int = 1,
         if wait_subscribers > 0:
             deadline = time.monotonic() + wait_subscribers
             while time.monotonic() < deadline and rclpy.ok():
-                if all(p.get_subscription_count() > 0 for p in pubs.values()):
+                if all(p.get_subscription_count() >= min_subscribers for p in pubs.values()):
                     break
                 time.sleep(0.05)
-            lonely = [t for t, p in pubs.items() if p.get_subscription_count() == 0]
+            lonely = [t for t, p in pubs.items() if p.get_subscription_count() < min_subscribers]
             if lonely:
-                log(f"play: no subscriber after {wait_subscribers:g} s on "
-                    f"{', '.join(lonely)}; playing anyway")
+                log(f"play: fewer than {min_subscribers} subscriber(s) after "
+                    f"{wait_subscribers:g} s on {', '.join(lonely)}; playing anyway")
             time.sleep(SETTLE_S)
         sent, bad = 0, 0
         t_start = time.monotonic()
@@ -133,4 +136,5 @@ def play(bag: str | Path, rate: float = 1.0, loop: bool = False, loops: int = 1,
 
 def main_args(args) -> int:
     return play(args.bag, args.rate, args.loop, args.loops, args.topics or None,
-                args.wait_subscribers, log=lambda s: print(s, file=sys.stderr, flush=True))
+                args.wait_subscribers, args.min_subscribers,
+                log=lambda s: print(s, file=sys.stderr, flush=True))
