@@ -345,7 +345,11 @@ def evaluate(collector: Collector, truth: dict, template, play_span_s: float) ->
                "confidence": f"{float(st['confidence']):.4f}" if st else "",
                "iou_part": "", "gt_pan_deg": f"{np.degrees(gt_cam.pan):.4f}",
                "gt_tilt_deg": f"{np.degrees(gt_cam.tilt):.4f}",
-               "gt_focal_px": f"{gt_cam.focal_length:.2f}", "latency_ms": ""}
+               "gt_focal_px": f"{gt_cam.focal_length:.2f}", "latency_ms": "",
+               # the calibrator's own time on the frame (the rest of the latency is the
+               # detector and the transport)
+               "calibrator_ms": f"{float(st['timing_ms.total']):.1f}"
+               if st and "timing_ms.total" in st else ""}
         if stamp in pose_by_stamp and stamp in collector.infos:
             t_pose, pose = pose_by_stamp[stamp]
             info = collector.infos[stamp]
