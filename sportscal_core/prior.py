@@ -3,8 +3,9 @@
 A prior is a small YAML file (``sportscal_core/priors/NAME.yaml`` or any path) with keys
 ``sport``, ``image_size`` [w, h] px, ``center_mean_m`` / ``center_std_m`` [x, y, z] (field
 frame, metres), ranges ``pan_deg``, ``tilt_deg``, ``roll_deg`` [lo, hi] (degrees, for people
-editing them) and ``focal_length_px`` [lo, hi], and optionally ``view_region_m`` [x0, y0, x1, y1]: where a
-broadcast camera aims (the point its optical axis meets the ground), and
+editing them) and ``focal_length_px`` [lo, hi], and optionally ``view_region_m``
+[x0, y0, x1, y1]: where a broadcast camera aims (the point its optical axis meets the
+ground), and
 ``min_view_width_m``: the narrowest stretch of ground a main camera keeps in the picture,
 measured across the picture's centre row at that aim point (|aim - C| * width / f). In code
 every angle is radians. The camera pose engine samples centres from N(mean, std^2) and the

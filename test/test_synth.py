@@ -171,7 +171,8 @@ def _net_mask(f: SyntheticFrame, sport: str) -> np.ndarray:
     if sport in ("volleyball", "tennis"):
         t = load_template(sport)
         x, y0, y1 = t.length / 2, -1.5, t.width + 1.5
-        q = np.array([[x, y0, 0, 1], [x, y1, 0, 1], [x, y1, 3.3, 1], [x, y0, 3.3, 1]]) @ f.camera.P.T
+        corners = np.array([[x, y0, 0, 1], [x, y1, 0, 1], [x, y1, 3.3, 1], [x, y0, 3.3, 1]])
+        q = corners @ f.camera.P.T
         if np.all(q[:, 2] > 0):
             cv2.fillPoly(mask, [np.round(q[:, :2] / q[:, 2:]).astype(np.int32)], 255)
     return mask
@@ -191,16 +192,15 @@ def test_players_stand_where_the_camera_projects_them(frames):
                 # isolated figures only (no other figure within 1.5 heights, clear of the net)
                 if any(j != i and np.hypot(*(pix[j][0] - F)) < 1.5 * hp for j in range(len(pix))):
                     continue
-                box = net[max(0, int(T[1] - 0.3 * hp)):int(F[1] + 0.3 * hp),
-                          max(0, int(min(F[0], T[0]) - 0.1 * hp)):int(max(F[0], T[0]) + 0.1 * hp) + 1]
-                if box.any():
+                x0, x1 = max(0, int(min(F[0], T[0]) - 0.1 * hp)), int(max(F[0], T[0]) + 0.1 * hp) + 1
+                y0, y1 = int(T[1] - 0.3 * hp), int(F[1] + 0.3 * hp)
+                if net[max(0, y0):y1, x0:x1].any():
                     continue
                 # torso centre is an occluder; the occluder column spans foot to head
                 c = F + 0.67 * (T - F)
                 assert f.occluders[int(c[1]), int(c[0])] == 255, (sp, i)
-                x0, x1 = int(min(F[0], T[0]) - 0.1 * hp), int(max(F[0], T[0]) + 0.1 * hp) + 1
-                col = f.occluders[:, max(0, x0):x1].any(axis=1)
-                ys = np.flatnonzero(col[int(T[1] - 0.3 * hp):int(F[1] + 0.3 * hp)]) + int(T[1] - 0.3 * hp)
+                col = f.occluders[:, x0:x1].any(axis=1)
+                ys = np.flatnonzero(col[y0:y1]) + y0
                 assert abs(ys.min() - T[1]) < 0.12 * hp + 3, (sp, ys.min(), T[1], hp)
                 assert abs(ys.max() - F[1]) < 0.12 * hp + 3, (sp, ys.max(), F[1], hp)
                 checked += 1

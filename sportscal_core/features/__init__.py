@@ -31,8 +31,10 @@ DEFAULT_FEATURE = {"soccer": "deep", "basketball": "deep", "ice_hockey": "hog-pc
                    "tennis": "hog-pca", "volleyball": "hog-pca"}
 """The feature each sport calibrates best with, from ``sportscal bench synthetic`` (IoU_part
 mean within 5 m of the database centre, 1,000 test cameras): PCA-HOG for tennis (97.9
-against 92.1 deep), volleyball (92.5 against 88.6) and ice hockey (95.5 against 95.2); the
-siamese network for basketball (95.9 against HOG 94.8). HOG matches the edge image itself,
+against 92.1 deep) and volleyball (99.1 against 98.0, trusting 98.2 % of frames against
+93.7 %); ice hockey scores 99.4 with either (trusted 98.2 % against 97.7 %); the siamese
+network for basketball (95.9 against HOG 94.8, measured before the priors gained
+``min_view_width_m``; 99.85 with it). HOG matches the edge image itself,
 which holds up better than the siamese feature (trained on pose similarity) when the camera
 stands metres from where the database was rendered, a large share of the distance to an
 indoor court. Soccer keeps the siamese network first (with ``hog-pca`` as its

@@ -6,8 +6,8 @@ are kept (divided by ``--rate``). Header stamps are not rewritten. ``--loop`` re
 ``--loops N`` N times. Publishers use the QoS the bag recorded (reliable, depth 10 when it
 recorded none). ``--wait-subscribers S`` waits up to S seconds until every played topic has a
 subscriber, ``--min-subscribers N`` until it has N (otherwise the first frames go out before
-discovery finishes: a recorder that matched first does not mean the node under test has). A damaged bag plays
-up to the damage; then the error is printed and the exit status is 1.
+discovery finishes: a recorder that matched first does not mean the node under test has). A
+damaged bag plays up to the damage; then the error is printed and the exit status is 1.
 """
 from __future__ import annotations
 
