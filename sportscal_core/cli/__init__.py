@@ -9,11 +9,11 @@ import argparse
 import sys
 from collections.abc import Sequence
 
-from . import (bench, build_db, calibrate, demo, detect, fit_pca, render, train_detector,
-               train_features)
+from . import (bench, build_db, calibrate, demo, detect, fit_pca, footage, render,
+               train_detector, train_features)
 
-COMMANDS = (render, detect, calibrate, bench, demo, train_features, train_detector, fit_pca,
-            build_db)
+COMMANDS = (render, detect, calibrate, bench, footage, demo, train_features, train_detector,
+            fit_pca, build_db)
 """Subcommand modules, in --help order."""
 
 

@@ -1,0 +1,257 @@
+"""Real broadcast footage: trusted share, states, refusals, timings, an image check, contact sheets.
+
+``sportscal bench footage [SOURCES...]``: SOURCES are manifest ids, clips, stills or folders
+(default: every materialised manifest source of ``--split``; `sportscal footage fetch` brings
+them). Clips run as one camera stream through the tracker (as ``sportscal calibrate`` does on a
+video); stills one by one. Per source it prints frames, trusted share, states, refusals by
+reason, detector and calibrator ms, and for trusted poses:
+
+* the image check (``image_support``: the share of template points on a thin bright ridge of
+  the frame itself, found without the detector): the share of trusted poses whose support is
+  at least ``--min-support``;
+* where the source has labelled keypoints, IoU_part against the labels' homography: the share
+  of frames right (>= 0.95 by default), the trusted wrong (< 0.8) and the mean.
+
+A contact sheet per source (``--sheets DIR``, PNG) shows sampled frames with the template drawn
+under the pose (green: trusted, red: refused, with the reason) and the detector's edges beside.
+The held-out split is reported apart and must not be used for tuning.
+"""
+from __future__ import annotations
+
+import argparse
+import time
+from collections import Counter
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import cv2
+import numpy as np
+
+from ..calibrator_setup import CalibratorSetup, add_fallback_arguments
+from ..fields import available_sports, load_template
+from ..footage.frames import frame_paths, is_video, read_frames
+from ..footage.manifest import MANIFEST, SPLITS, Source, load_manifest
+from ..footage.materialise import source_dir
+from ..image_support import RidgeImage, image_support
+from ..metrics import iou_part
+from ..overlay import draw_overlay
+from ..pipeline import CameraEstimate
+from ..track import Tracker
+
+RIGHT_IOU = 0.95
+WRONG_IOU = 0.8
+MIN_SUPPORT = 0.2
+"""Image check pass mark. On the dev part of the labelled Eagle stills the labels' own poses
+score a median of 0.54 (5th percentile 0.23), the same poses moved 2 m a median of 0.05 (95th
+percentile 0.14)."""
+SHEET_TILES = 24
+
+
+@dataclass
+class FrameResult:
+    """One frame's outcome."""
+
+    name: str
+    ok: bool
+    state: str
+    reason: str
+    confidence: float
+    detect_ms: float
+    calibrate_ms: float
+    support: float | None = None
+    iou: float | None = None
+    """IoU_part of the best answer (trusted or not) against the labels, when labelled."""
+
+
+@dataclass
+class BenchSource:
+    """What to run: files, how to split them, their sport."""
+
+    name: str
+    path: Path
+    sport: str
+    split_of: "callable"
+    frames: tuple[int, int, int] | None = None
+    labels: Path | None = None
+    results: list[FrameResult] = field(default_factory=list)
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument("sources", nargs="*", help="manifest ids, clips, stills or folders "
+                                              "(default: the manifest's materialised sources)")
+    p.add_argument("--manifest", default=str(MANIFEST))
+    p.add_argument("--split", choices=SPLITS + ("all",), default="dev",
+                   help="which part of manifest sources to run (default: dev)")
+    p.add_argument("--sport", choices=available_sports(), default="soccer",
+                   help="sport of SOURCES given as paths (manifest ids carry their own)")
+    p.add_argument("--detector", help="marking detector (default: the calibrator's default)")
+    p.add_argument("--database", help="feature-pose database (default: the sport's cached one)")
+    add_fallback_arguments(p)
+    p.add_argument("--max-frames", type=int, default=0, help="at most this many frames a "
+                                                             "source (0: all)")
+    p.add_argument("--min-support", type=float, default=MIN_SUPPORT,
+                   help=f"image check pass mark (default {MIN_SUPPORT})")
+    p.add_argument("--sheets", default="results/footage", help="folder for contact sheets")
+
+
+def _resolve(args: argparse.Namespace) -> list[BenchSource]:
+    manifest = {s.id: s for s in load_manifest(args.manifest)}
+    wanted = args.sources or list(manifest)
+    out = []
+    for spec in wanted:
+        if spec in manifest:
+            s: Source = manifest[spec]
+            folder = source_dir(s)
+            path = folder / Path(s.path).name if not s.is_folder else folder
+            if not path.exists():
+                if args.sources:
+                    raise FileNotFoundError(f"{spec}: not materialised at {path}; run "
+                                            "`sportscal footage fetch`")
+                continue
+            out.append(BenchSource(s.id, path, s.sport, s.frame_split, s.frames,
+                                   folder / "labels" if s.labels else None))
+        else:
+            path = Path(spec)
+            if not path.exists():
+                raise FileNotFoundError(f"no such manifest id, clip, still or folder: {spec}")
+            out.append(BenchSource(path.name, path, args.sport, lambda i: "dev"))
+    return out
+
+
+def _sample_ids(n: int, k: int) -> set[int]:
+    return set(np.unique(np.linspace(0, n - 1, min(n, k)).round().astype(int)).tolist())
+
+
+def _tile(image: np.ndarray, edges: np.ndarray, est: CameraEstimate, template, caption: str,
+          ok: bool) -> np.ndarray:
+    """Frame with the pose's template (green trusted, red refused) | edges; 640x180 px."""
+    colour = (0, 220, 0) if ok else (0, 0, 255)
+    frame = image if est.homography is None else draw_overlay(image, est.homography, template,
+                                                              colour)
+    left = cv2.resize(frame, (320, 180), interpolation=cv2.INTER_AREA)
+    right = cv2.cvtColor(cv2.resize(edges, (320, 180), interpolation=cv2.INTER_AREA),
+                         cv2.COLOR_GRAY2BGR)
+    tile = np.hstack([left, right])
+    cv2.rectangle(tile, (0, 0), (639, 15), (0, 0, 0), -1)
+    cv2.putText(tile, caption[:90], (3, 11), cv2.FONT_HERSHEY_SIMPLEX, 0.35, colour, 1,
+                cv2.LINE_AA)
+    return tile
+
+
+def _sheet(tiles: list[np.ndarray], path: Path) -> None:
+    if not tiles:
+        return
+    cols = 3
+    blank = np.zeros_like(tiles[0])
+    tiles = tiles + [blank] * (-len(tiles) % cols)
+    rows = [np.hstack(tiles[i:i + cols]) for i in range(0, len(tiles), cols)]
+    path.parent.mkdir(parents=True, exist_ok=True)
+    cv2.imwrite(str(path), np.vstack(rows))
+
+
+def _run_source(src: BenchSource, cal, args: argparse.Namespace, split: str) -> list[FrameResult]:
+    template = cal.template
+    files = frame_paths(src.path)
+    video = any(is_video(f) for f in files)
+    frames = [(i, f) for i, f in enumerate(files) if video or src.split_of(i) == split]
+    if args.max_frames and not video:
+        frames = frames[: args.max_frames]
+    if video and src.split_of(0) != split:
+        return []
+    tracker = Tracker(cal) if video else None
+    results: list[FrameResult] = []
+    stream = ((fr, f) for _, f in frames
+              for fr in read_frames(f, src.frames, src.labels))
+    records = []
+    for n, (fr, _) in enumerate(stream):
+        if args.max_frames and n >= args.max_frames:
+            break
+        t0 = time.perf_counter()
+        try:
+            det = cal.detector.detect(fr.image)
+            t1 = time.perf_counter()
+            est = tracker.update(det.edges) if tracker else cal.calibrate(det.edges)
+        except ValueError as exc:
+            results.append(FrameResult(fr.name, False, "refused", str(exc), 0.0, 0.0, 0.0))
+            continue
+        t2 = time.perf_counter()
+        r = FrameResult(fr.name, est.ok, est.state if tracker else "single", est.reason,
+                        est.confidence, 1e3 * (t1 - t0), 1e3 * (t2 - t1))
+        if est.ok:
+            r.support = image_support(RidgeImage(fr.image), est.homography, template).support
+        if fr.truth is not None and est.homography is not None:
+            r.iou = iou_part(est.homography, fr.truth, (fr.image.shape[1], fr.image.shape[0]),
+                             (0.0, 0.0, template.length, template.width))
+        elif fr.truth is not None:
+            r.iou = 0.0
+        results.append(r)
+        records.append((fr, det.edges, est, r))
+    keep = _sample_ids(len(records), SHEET_TILES)
+    tiles = []
+    for i, (fr, edges, est, r) in enumerate(records):
+        if i not in keep:
+            continue
+        cap = (f"{fr.name} {r.state} " + ("TRUSTED" if r.ok else r.reason)
+               + f" c={r.confidence:.2f}"
+               + (f" sup={r.support:.2f}" if r.support is not None else "")
+               + (f" iou={r.iou:.2f}" if r.iou is not None else ""))
+        tiles.append(_tile(fr.image, edges, est, template, cap, r.ok))
+    _sheet(tiles, Path(args.sheets) / f"{split}_{src.name}.png")
+    return results
+
+
+def summarise(name: str, results: list[FrameResult], min_support: float) -> list[str]:
+    """The printed lines of one source (or a total)."""
+    n = len(results)
+    if n == 0:
+        return [f"{name}: no frames"]
+    ok = [r for r in results if r.ok]
+    states = Counter(r.state for r in results)
+    reasons = Counter(r.reason for r in results if not r.ok)
+    det = np.array([r.detect_ms for r in results])
+    calms = np.array([r.calibrate_ms for r in results])
+    sup = np.array([r.support for r in ok])
+    lines = [f"{name}: {n} frames, trusted {len(ok)} ({100 * len(ok) / n:.1f} %)",
+             "  states: " + ", ".join(f"{k} {v}" for k, v in states.most_common()),
+             "  refused: " + (", ".join(f"{k} {v}" for k, v in reasons.most_common()) or "none"),
+             f"  detect ms p50 {np.median(det):.1f} p95 {np.percentile(det, 95):.1f}; "
+             f"calibrate ms p50 {np.median(calms):.1f} p95 {np.percentile(calms, 95):.1f}"]
+    if ok:
+        lines.append(f"  image check: {100 * np.mean(sup >= min_support):.1f} % of trusted "
+                     f"poses pass (support >= {min_support}; median {np.median(sup):.2f})")
+    labelled = [r for r in results if r.iou is not None]
+    if labelled:
+        iou = np.array([r.iou for r in labelled])
+        tw = sum(1 for r in labelled if r.ok and r.iou < WRONG_IOU)
+        ti = np.array([r.iou for r in labelled if r.ok])
+        lines.append(f"  labelled {len(labelled)}: best answer right (IoU_part >= {RIGHT_IOU}) "
+                     f"{100 * np.mean(iou >= RIGHT_IOU):.1f} %, mean IoU_part {100 * iou.mean():.1f}"
+                     f"; trusted {len(ti)}, their mean IoU_part "
+                     f"{100 * ti.mean() if len(ti) else float('nan'):.1f}, trusted wrong "
+                     f"(< {WRONG_IOU}) {tw}")
+    return lines
+
+
+def run(args: argparse.Namespace) -> int:
+    sources = _resolve(args)
+    if not sources:
+        raise ValueError("no footage: run `sportscal footage fetch` or give SOURCES")
+    splits = SPLITS if args.split == "all" else (args.split,)
+    setups: dict[str, object] = {}
+    for split in splits:
+        everything: list[FrameResult] = []
+        print(f"== {split} ==")
+        for src in sources:
+            if src.sport not in setups:
+                kw = {"detector": args.detector} if args.detector else {}
+                setups[src.sport] = CalibratorSetup(
+                    src.sport, database=args.database, fallback=args.fallback,
+                    fallback_database=args.fallback_database, **kw).loaded()
+            res = _run_source(src, setups[src.sport], args, split)
+            if not res:
+                continue
+            everything += res
+            print("\n".join(summarise(f"{src.name} ({src.sport})", res, args.min_support)))
+        print("\n".join(summarise(f"total {split}", everything, args.min_support)))
+    print(f"contact sheets: {args.sheets}/")
+    return 0
