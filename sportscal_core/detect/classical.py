@@ -8,18 +8,18 @@ Stages (the frame is first reduced by an integer factor to about ``work_width`` 
 default; the surface is found at half that again; both outputs are resized back to the input's
 size, pixel-aligned):
 
-1. **Playing surface** (colour input).  The dominant surface colour is estimated per frame: the
-   peak of the hue histogram of the saturated, not-dark pixels of the lower half of the frame
-   (the main camera looks down onto the field, so the lower half is mostly grass).  Pixels
-   within a hue tolerance of that peak (the tolerance adapts to the peak's own spread) and not
-   much darker/less saturated than it are surface candidates (shadows keep their hue).  An
+1. **Playing surface** (colour input).  The surface's own colours are estimated per frame
+   (``surface_colours``: k-means in Lab over the smooth pixels of the lower three quarters; a
+   grass pitch, a clay court, a blue court with a green surround, wood), never a fixed green.
+   Pixels of one of those colours (by hue for coloured surfaces, so sun and shadow match; by
+   chroma for grey ones) are surface candidates.  An
    opening removes specks, a closing bridges the painted lines; the big connected components
    touching the bottom edge are kept (else the largest one, if big enough).  The result is made
    column-convex: every column is filled between its top-most and bottom-most surface pixel
    (players, lines and the ball inside the field become surface), and the top and bottom
    boundaries are median-filtered across columns, which removes the notches players standing on
    the boundary leave without biasing a sloping touchline.  Ad boards, the crowd and on-screen
-   graphics are not the grass colour and lie above the top boundary, so they are outside.
+   graphics are not a surface colour and lie above the top boundary, so they are outside.
    Mono input: candidates are smooth (low local standard deviation: the crowd is textured) and
    within an intensity band around the lower half's histogram peak, reaching down to
    ``mono_shadow`` times it; the rest is the same.
@@ -34,11 +34,15 @@ size, pixel-aligned):
    give no response, by construction.  The threshold is relative to the local grass whiteness
    (a masked mean over the surface on a coarse grid), so the contrast needed is the same in sun
    and shadow; hysteresis (weak pixels join pieces holding strong ones) keeps faint lines whole.
-   Markings must lie inside the slightly eroded surface mask.  Occluders are cut out with a
-   margin: thick white blobs (an opening of the whiteness mask wider than any line) and pixels
-   that are neither grass-coloured nor white (players' shorts, skin, boots; mono: pixels much
-   darker than the grass), which removes white socks and shirt trims.  Connected pieces that are
-   too short or hold too few strong pixels (balls, specks) are dropped.
+   Markings may lie a few px beyond the surface mask (the far touchline or a baseline runs
+   along the surface's edge, next to the boards; the ridge test ignores the boards' step
+   edge).  Occluders are cut out with a margin: thick white blobs (an opening of the whiteness
+   mask wider than any line) and pixels that are neither a surface colour, nor one mixed with
+   white paint, nor bright (players' shirts, shorts, skin, boots, graphics boxes; mono: pixels
+   much darker than the grass), which removes white socks and shirt trims.  Connected pieces
+   that are too short or hold too few strong pixels (balls, specks) are dropped, and so are
+   short compact ones (not line-like: watermark logos, letters painted on a court, player
+   fragments, goal-net patches).
 
 Width prior: lines (12 cm) appear about 2..8 px wide at 1280x720; ``tau`` is chosen from
 ``max_line_width_px`` (at 1280 px width) scaled to the working resolution.
@@ -52,6 +56,7 @@ import cv2
 import numpy as np
 
 from .base import Detection, validate_image
+from .surface_colours import SurfaceColours, fit_surface_colours
 
 __all__ = ["ClassicalParams", "ClassicalDetector"]
 
@@ -60,8 +65,10 @@ _REF_WIDTH = 1280.0
 
 @dataclass(frozen=True)
 class ClassicalParams:
-    """Tuning of ``ClassicalDetector`` (defaults tuned on the two WorldCup frames and the
-    synthetic frame of ``test/test_detect_classical.py``).
+    """Tuning of ``ClassicalDetector``: defaults first tuned on the two WorldCup frames and the
+    synthetic frame of ``test/test_detect_classical.py``; the surface colours, margins and
+    shape filter on the dev part of the real-footage manifest (``sportscal_core/footage``; the
+    two WorldCup frames are now a check only).
 
     Sizes named ``_px`` are pixels of a 1280 px wide frame (scaled to the working resolution;
     a 1920 px frame of the same view has the same sizes in working pixels).
@@ -71,28 +78,21 @@ class ClassicalParams:
     """Internal working width for the markings, px (the surface uses half of it)."""
     max_line_width_px: float = 8.0
     """Widest painted line expected at 1280 px width; sets the ridge offset tau."""
-    hue_tolerance: tuple[int, int] = (8, 18)
-    """Clamp of the adaptive surface hue tolerance, OpenCV hue units (0..180)."""
-    min_saturation: int = 40
-    """Saturation floor of surface-colour pixels (0..255)."""
     ridge_rel: float = 0.18
     """Ridge threshold relative to the local grass whiteness."""
     ridge_abs: float = 10.0
     """Ridge threshold floor, whiteness levels (0..255)."""
     hysteresis: float = 0.7
     """Weak threshold / strong threshold: weak pixels join pieces that hold strong ones."""
-    min_dominance: int = 6
-    """Colour input: a pixel is surface-coloured when the surface colour's dominant channel
-    (grass: G) exceeds its other two by more than this; pixels neither surface-coloured nor
-    white are occluders (players' shorts, skin, boots; yellow shirts have R ~ G)."""
     mono_shadow: float = 0.45
     """Mono input: surface intensities reach down to this times the grass level (shadows)."""
     mono_dark: float = 0.8
     """Mono input: pixels darker than this times the local grass level are occluders."""
     occluder_margin_px: float = 6.0
     """Line pixels this close to an occluder (player, thick white blob) are dropped."""
-    surface_margin_px: float = 3.0
-    """Markings must lie this far inside the surface mask (all around)."""
+    surface_margin_px: float = -4.0
+    """Markings must lie this far inside the surface mask (negative: may lie this far outside
+    it, for lines along its edge)."""
     top_margin_px: float = 0.0
     """Extra cut below the surface's top boundary (0: the ridge test already ignores the step
     edge at the bottom of the ad boards, and the far touchline often runs close to them)."""
@@ -100,6 +100,13 @@ class ClassicalParams:
     """Connected marking pieces shorter than this (bounding-box diagonal) are dropped."""
     min_area_px: float = 24.0
     """... and pieces with fewer strong pixels than this (px^2 at 1280 width)."""
+    min_elongation: float = 4.0
+    """Pieces shorter than ``long_px`` must be line-like: the ratio of their principal axes
+    at least this (watermark logos, letters painted on a court, player fragments and goal-net
+    patches are compact)."""
+    long_px: float = 120.0
+    """Pieces at least this long (bounding-box diagonal, px at 1280 width) are kept whatever
+    their shape (a whole centre circle, a penalty box corner)."""
 
 
 def _odd(n: float) -> int:
@@ -116,6 +123,24 @@ def _median_1d(v: np.ndarray, k: int) -> np.ndarray:
     p = np.pad(v, r, mode="edge")
     win = np.lib.stride_tricks.sliding_window_view(p, k)
     return np.partition(win, r, axis=1)[:, r]
+
+
+def _elongation(lab: np.ndarray, n: int, which: np.ndarray) -> np.ndarray:
+    """(n,) ratio of the principal axes (major / minor, from second moments) of the labelled
+    pieces flagged in ``which`` (inf for a one-pixel-wide straight piece; 0 where not
+    flagged)."""
+    sel = which[lab]
+    ys, xs = np.nonzero(sel)
+    ids = lab[ys, xs]
+    xs, ys = xs.astype(np.float64), ys.astype(np.float64)
+    cnt = np.maximum(np.bincount(ids, minlength=n), 1)
+    mx, my = (np.bincount(ids, v, n) / cnt for v in (xs, ys))
+    cxx = np.bincount(ids, xs * xs, n) / cnt - mx * mx + 1 / 12
+    cyy = np.bincount(ids, ys * ys, n) / cnt - my * my + 1 / 12
+    cxy = np.bincount(ids, xs * ys, n) / cnt - mx * my
+    half_tr, det = (cxx + cyy) / 2, np.sqrt(((cxx - cyy) / 2) ** 2 + cxy ** 2)
+    ratio = np.sqrt((half_tr + det) / np.maximum(half_tr - det, 1e-9))
+    return np.where(which, ratio, 0.0)
 
 
 def _upsample(img: np.ndarray, k: int, size: tuple[int, int]) -> np.ndarray:
@@ -162,13 +187,15 @@ class ClassicalDetector:
                                               interpolation=cv2.INTER_AREA)
         sw, sh = ww // 2, wh // 2
         tiny = cv2.resize(small[: 2 * sh, : 2 * sw], (sw, sh), interpolation=cv2.INTER_AREA)
+        lab = cv2.cvtColor(small, cv2.COLOR_BGR2LAB) if colour else None
         t1 = time.perf_counter()
 
-        surf_s, dominant = self._surface(tiny, colour)
+        surf_s, colours = self._surface(tiny, lab)
         surf_w = _upsample(surf_s, 2, (ww, wh))
         t2 = time.perf_counter()
 
-        band, r0 = self._markings(small, tiny, surf_s, surf_w, dominant, ww / _REF_WIDTH)
+        band, r0 = self._markings(small, tiny, surf_s, surf_w, colours, lab,
+                                    ww / _REF_WIDTH)
         t3 = time.perf_counter()
 
         # the markings live in a band of rows (zero above and below it): upsample the band only
@@ -187,12 +214,15 @@ class ClassicalDetector:
 
     # ------------------------------------------------------------------ surface
 
-    def _surface(self, tiny: np.ndarray, colour: bool) -> tuple[np.ndarray, int | None]:
-        """(uint8 {0, 255} surface mask at the tiny resolution, index of the surface colour's
-        dominant BGR channel (None for mono input or no dominant colour))."""
+    def _surface(self, tiny: np.ndarray, lab: np.ndarray | None
+                 ) -> tuple[np.ndarray, SurfaceColours | None]:
+        """(uint8 {0, 255} surface mask at the tiny resolution, the frame's surface colours
+        (None for mono input or no dominant colour)); ``lab``: the working-resolution frame
+        in Lab (None for mono input)."""
         sh, sw = tiny.shape[:2]
         empty = np.zeros((sh, sw), np.uint8)
-        cand, dom = self._surface_colour(tiny) if colour else (self._surface_mono(tiny), None)
+        cand, dom = (self._surface_colour(lab, (sw, sh)) if lab is not None
+                     else (self._surface_mono(tiny), None))
         if cand is None:
             return empty, dom
         k = max(1, int(round(sw / 320.0)))
@@ -225,45 +255,18 @@ class ClassicalDetector:
         mask = ((rows >= top[None, :]) & (rows <= bot[None, :])).view(np.uint8) * np.uint8(255)
         return mask, dom
 
-    def _surface_colour(self, tiny: np.ndarray) -> tuple[np.ndarray | None, int | None]:
-        p = self.params
-        sh = tiny.shape[0]
-        hsv = cv2.cvtColor(tiny, cv2.COLOR_BGR2HSV)
-        hue, sat, val = hsv[:, :, 0], hsv[:, :, 1], hsv[:, :, 2]
-        ok = cv2.inRange(hsv, (0, p.min_saturation, 40), (255, 255, 255))
-        lower = slice(sh // 2, sh)
-        hist = cv2.calcHist([hue[lower]], [0], ok[lower], [180], [0, 180]).ravel()
-        if hist.sum() < 0.15 * ok[lower].size:
-            return None, None  # no saturated dominant colour (white/grey surface)
-        # circular smoothing, peak and its spread
-        ext = np.concatenate([hist[-3:], hist, hist[:3]])
-        smooth = np.convolve(ext, np.ones(7) / 7.0, mode="valid")
-        h0 = int(np.argmax(smooth))
-        d = np.abs((np.arange(180) - h0 + 90) % 180 - 90)
-        # tolerance: half width at 10 % of the peak, clamped
-        above = smooth >= 0.1 * smooth[h0]
-        spread = int(d[above].max()) if above.any() else p.hue_tolerance[0]
-        tol = int(np.clip(spread, *p.hue_tolerance))
-        lut = np.zeros(256, np.uint8)
-        lut[:180] = np.where(d <= tol, 255, 0)
-        hue_ok = cv2.LUT(np.ascontiguousarray(hue), lut)
-        # saturation/value floors relative to the peak colour's own statistics (shadows ok),
-        # and its dominant BGR channel (grass: G) for the occluder test; medians of a subsample
-        sel = (hue_ok[lower] > 0) & (ok[lower] > 0)
-        idx = np.flatnonzero(sel)
-        if idx.size:
-            idx = idx[:: max(1, idx.size // 2000)]
-            pix = np.concatenate([hsv[lower].reshape(-1, 3)[idx], tiny[lower].reshape(-1, 3)[idx]],
-                                 axis=1)
-            med = np.median(pix, axis=0)
-            s_med, v_med, dominant = float(med[1]), float(med[2]), int(np.argmax(med[3:]))
-        else:
-            s_med, v_med, dominant = 100.0, 100.0, 1
-        s_lo = max(p.min_saturation * 0.6, 0.35 * s_med)
-        v_lo = max(25.0, 0.3 * v_med)
-        cand = cv2.bitwise_and(hue_ok, cv2.bitwise_and(cv2.compare(sat, s_lo, cv2.CMP_GE),
-                                                        cv2.compare(val, v_lo, cv2.CMP_GE)))
-        return cand, dominant
+    @staticmethod
+    def _surface_colour(lab: np.ndarray, size: tuple[int, int]
+                        ) -> tuple[np.ndarray | None, SurfaceColours | None]:
+        """(uint8 surface-colour candidate mask of the tiny frame, the frame's surface colours),
+        or (None, None) without a dominant smooth colour in the lower part. ``lab``: the
+        working-resolution frame in Lab; ``size``: (w, h) of the tiny frame."""
+        lab_tiny = cv2.resize(lab[: 2 * size[1], : 2 * size[0]], size,
+                              interpolation=cv2.INTER_AREA)
+        colours = fit_surface_colours(lab_tiny)
+        if colours is None:
+            return None, None
+        return colours.member(lab_tiny), colours
 
     def _surface_mono(self, tiny: np.ndarray) -> np.ndarray | None:
         p = self.params
@@ -289,15 +292,17 @@ class ClassicalDetector:
     # ------------------------------------------------------------------ markings
 
     def _markings(self, small: np.ndarray, tiny: np.ndarray, surf_s: np.ndarray,
-                  surf_w: np.ndarray, dominant: int | None, s: float) -> np.ndarray:
+                  surf_w: np.ndarray, colours: SurfaceColours | None, lab: np.ndarray | None,
+                  s: float) -> np.ndarray:
         """(uint8 {0, 255} marking mask of the rows r0.. of the working resolution, r0); the
         rows outside that band hold no markings ((None, 0): none at all).  s = work px per px
         of a 1280 px wide frame."""
         p = self.params
         wh, ww = small.shape[:2]
         # ---- where markings may be: the surface, eroded (and cut below its top boundary)
-        e = max(1, int(round(p.surface_margin_px * s)))
-        inside = cv2.erode(surf_w, np.ones((2 * e + 1, 2 * e + 1), np.uint8))
+        e = int(round(abs(p.surface_margin_px) * s))
+        grow = cv2.erode if p.surface_margin_px > 0 else cv2.dilate
+        inside = grow(surf_w, np.ones((2 * e + 1, 2 * e + 1), np.uint8)) if e else surf_w
         inside = cv2.compare(inside, 128, cv2.CMP_GE)
         shift = int(round(p.top_margin_px * s))
         if shift > 0:
@@ -364,15 +369,10 @@ class ClassicalDetector:
         bright = cv2.compare(white, cv2.add(bgw, thr), cv2.CMP_GT)
         kb = np.ones((2 * tau + 1, 2 * tau + 1), np.uint8)
         occ = cv2.morphologyEx(bright, cv2.MORPH_OPEN, kb)
-        if colour and dominant is not None:
-            # surface-coloured: dominant channel above the other two (mixing with white scales
-            # the margin down but keeps its sign, so the soft borders of lines stay
-            # surface-coloured; their cores are bright)
-            ch = (b, g, r)
-            rest = [ch[i] for i in range(3) if i != dominant]
-            margin = cv2.subtract(ch[dominant], cv2.max(rest[0], rest[1]))
-            other = cv2.compare(margin, p.min_dominance, cv2.CMP_LE)
-            other = cv2.bitwise_and(other, cv2.bitwise_not(bright))
+        if colour and colours is not None:
+            # neither a surface colour nor bright: players' shirts, shorts, skin, boots
+            other = cv2.bitwise_and(cv2.bitwise_not(colours.member(lab[r0:r1], painted=True)),
+                                    cv2.bitwise_not(bright))
         elif colour:
             other = np.zeros_like(bright)
         else:  # mono: no colour, but shorts, boots and shadows are darker than the grass
@@ -392,6 +392,8 @@ class ClassicalDetector:
         n_strong = np.bincount(lab[strong > 0], minlength=n)
         diag = np.hypot(stats[:, cv2.CC_STAT_WIDTH], stats[:, cv2.CC_STAT_HEIGHT])
         keep = (diag >= p.min_length_px * s) & (n_strong >= p.min_area_px * s * s)
+        short = keep & (diag < p.long_px * s)
+        keep &= ~short | (_elongation(lab, n, short) >= p.min_elongation)
         keep[0] = False
         if not keep.any():
             return None, 0

@@ -4,8 +4,8 @@ what it shows, and whether it belongs to the dev part or the held-out part.
 Split rules (``split`` of an entry):
 
 * ``dev`` / ``held_out``: the whole source;
-* ``thirds``: a folder of stills, every third frame (sorted by name, index 0, 3, 6, ...) held
-  out, the rest dev.
+* ``thirds``: a folder (or glob) of stills, every third frame (natural name order, index 0,
+  3, 6, ...) held out, the rest dev.
 
 The held-out part is never used to tune anything (thresholds, detector parameters, self-training
 labels); it is run only for the final check and reported apart.
@@ -39,7 +39,8 @@ class Source:
     commit: str
     """40-hex commit the file(s) are read at."""
     path: str
-    """File or folder inside the repository."""
+    """File, folder, or glob pattern (``*``, ``?``, ``[...]``: every matching file) inside the
+    repository."""
     sport: str
     camera: str
     """``main``, ``behind_goal``, ``side``, ``high``, ``close_up`` or ``mixed``."""
@@ -59,7 +60,8 @@ class Source:
 
     @property
     def is_folder(self) -> bool:
-        return Path(self.path).suffix == ""
+        """A folder or a glob: several stills, materialised into one folder."""
+        return Path(self.path).suffix == "" or any(c in self.path for c in "*?[")
 
     def frame_split(self, index: int) -> str:
         """``dev`` or ``held_out`` of the ``index``-th still of this source."""

@@ -9,6 +9,7 @@ else from a blob-less clone of ``https://github.com/<owner>/<name>`` kept in
 """
 from __future__ import annotations
 
+import fnmatch
 import os
 import subprocess
 from collections.abc import Callable
@@ -75,9 +76,14 @@ def git_dir_for(source: Source, root: Path, mirror: Path | None) -> Path:
 
 
 def _export(git_dir: Path, commit: str, path: str, dest: Path) -> int:
-    """Write ``path`` (a file, or every file of a folder, flat) at ``commit`` into ``dest``."""
-    listing = _git(git_dir, "ls-tree", "-r", "--name-only", commit, "--", path)
-    files = [f for f in listing.splitlines() if f == path or f.startswith(path.rstrip("/") + "/")]
+    """Write ``path`` (a file, every file of a folder, or every file a glob matches; flat) at
+    ``commit`` into ``dest``."""
+    glob = any(c in path for c in "*?[")
+    root = path.split("*")[0].split("?")[0].split("[")[0].rsplit("/", 1)[0] if glob else path
+    listing = _git(git_dir, "ls-tree", "-r", "--name-only", commit, "--", root)
+    files = [f for f in listing.splitlines()
+             if (fnmatch.fnmatchcase(f, path) if glob
+                 else f == path or f.startswith(path.rstrip("/") + "/"))]
     if not files:
         raise OSError(f"{path} not found at {commit[:12]}")
     dest.mkdir(parents=True, exist_ok=True)
