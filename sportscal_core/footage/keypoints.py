@@ -4,8 +4,10 @@ An Eagle label file (YOLO pose format) holds one line ``class cx cy w h`` follow
 keypoints ``x y v`` (x, y normalised to the image size, v > 0 where labelled). Keypoint ``i``
 is a named landmark of a 105 x 68 m pitch; its position is given here in the product's field
 frame (metres, origin at the near-left corner, X along the near touchline, Y away from the main
-camera). Eagle's own pitch axis runs the other way across the field (its "bottom" touchline is
-our far one, checked by overlaying labelled frames), which the table already accounts for.
+camera). Eagle's pitch coordinates are the same (its "bottom" touchline y = 0 is the one
+nearest the main camera, its "left" goal x = 0 the one on the left of that camera's picture):
+checked by fitting PTZ cameras to labelled frames (centres behind the near touchline, tilt
+about -11 deg, roll 0).
 
 Only landmarks on the ground plane whose positions follow from the Laws of the Game alone are
 used: corners, line intersections, marks, the centre circle's points at 0/45/90 deg and the
@@ -29,13 +31,8 @@ _ARC_DY = math.sqrt(_R ** 2 - (16.5 - 11.0) ** 2)   # arc meets the 16.5 m line 
 _D45 = _R / math.sqrt(2.0)
 
 
-def _far(y: float) -> float:
-    """Eagle's across-pitch coordinate -> ours (its y = 0 is our far touchline)."""
-    return _W - y
-
-
 EAGLE_KEYPOINTS_M: dict[int, tuple[float, float]] = {
-    i: (x, _far(y)) for i, (x, y) in {
+    i: (x, y) for i, (x, y) in {
         4: (5.5, _MID - _GA), 5: (5.5, _MID + _GA), 6: (0.0, _MID - _GA), 7: (0.0, _MID + _GA),
         8: (16.5, _MID - _PA), 9: (16.5, _MID + _PA), 10: (0.0, _MID - _PA), 11: (0.0, _MID + _PA),
         12: (0.0, 0.0), 13: (0.0, _W), 14: (_L / 2, 0.0), 15: (_L / 2, _W),
@@ -88,4 +85,7 @@ def homography_from_eagle_label(path: str | Path, image_size: tuple[int, int],
     h, _ = cv2.findHomography(field, image, 0)
     if h is None or not np.isfinite(h).all():
         return None
-    return h / h[2, 2]
+    # the sign that puts the labelled points in front of the camera (w > 0), as the
+    # product's homographies are built (camera.front_of_camera)
+    w = np.c_[field, np.ones(len(field))] @ h[2]
+    return h * np.sign(np.median(w))
