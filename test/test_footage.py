@@ -1,0 +1,179 @@
+"""The real-footage dev set: the manifest, materialising sources from git, keypoint labels,
+the image check, and ``sportscal bench footage`` on a tiny clip made here."""
+from __future__ import annotations
+
+import dataclasses
+import subprocess
+from pathlib import Path
+
+import cv2
+import numpy as np
+import pytest
+
+from sportscal_core.camera import PTZCamera
+from sportscal_core.cli import main as cli_main
+from sportscal_core.database import build_database
+from sportscal_core.engine import render_edges, render_surface_mask
+from sportscal_core.features import load_feature
+from sportscal_core.fields import load_template
+from sportscal_core.footage import (homography_from_eagle_label, load_manifest,
+                                    materialise)
+from sportscal_core.footage.keypoints import EAGLE_KEYPOINTS_M
+from sportscal_core.footage.manifest import Source
+from sportscal_core.image_support import RidgeImage, image_support
+from sportscal_core.metrics import iou_part
+from sportscal_core.prior import load_prior
+
+SIZE = (1280, 720)
+SOCCER = load_template("soccer")
+RESERVED = {"lood339/SCCvSD", "lood339/CalibMe", "zakerytclarke/sports_analysis",
+            "Rubi-co/soccer_AI", "Dhruvil5995/Football_player-detection",
+            "Heejae-L/YOLOv10_with_cocodataset", "DonsetPG/narya",
+            "vcg-uvic/sportsfield_release", "ArtLabss/tennis-tracking"}
+
+
+def test_manifest_is_valid_and_holds_a_third_out():
+    sources = load_manifest()
+    assert not RESERVED & {s.repo for s in sources}
+    assert {s.sport for s in sources} >= {"soccer", "tennis", "volleyball", "basketball",
+                                          "ice_hockey"}
+    held = [s for s in sources if s.split == "held_out"]
+    assert held and any(s.split == "thirds" for s in sources)
+    for sport in ("soccer", "tennis"):
+        clips = [s for s in sources if s.sport == sport and s.is_video]
+        assert sum(s.split == "dev" for s in clips) >= 3, sport
+        assert any(s.split == "held_out" for s in clips), sport
+    thirds = next(s for s in sources if s.split == "thirds")
+    assert [thirds.frame_split(i) for i in range(6)] == ["held_out", "dev", "dev"] * 2
+
+
+@pytest.mark.parametrize("bad, match", [
+    ({"commit": "abc"}, "40 hex"),
+    ({"split": "train"}, "split must be"),
+    ({"colour": "red"}, "unknown key"),
+    ({"sport": ""}, "missing sport"),
+])
+def test_bad_manifest_entries_are_refused(tmp_path, bad, match):
+    entry = {"id": "x", "repo": "a/b", "commit": "0" * 40, "path": "v.mp4", "sport": "soccer",
+             "camera": "main", "surface": "grass", "licence": "none", "split": "dev", **bad}
+    import yaml
+    path = tmp_path / "m.yaml"
+    path.write_text(yaml.safe_dump({"sources": [entry]}))
+    with pytest.raises(ValueError, match=match):
+        load_manifest(path)
+
+
+def _git(repo: Path, *args: str) -> str:
+    return subprocess.run(["git", "-C", str(repo), *args], check=True, capture_output=True,
+                          text=True).stdout.strip()
+
+
+def test_materialise_reads_files_folders_and_globs_at_the_commit(tmp_path):
+    repo = tmp_path / "mirror" / "owner+clips"
+    (repo / "stills").mkdir(parents=True)
+    _git(repo.parent, "init", "-q", str(repo))
+    (repo / "clip.mp4").write_bytes(b"first")
+    for i in range(3):
+        (repo / "stills" / f"f{i}.jpg").write_bytes(bytes([i]))
+    _git(repo, "add", ".")
+    _git(repo, "-c", "user.name=t", "-c", "user.email=t@t", "commit", "-qm", "one")
+    commit = _git(repo, "rev-parse", "HEAD")
+    (repo / "clip.mp4").write_bytes(b"second")  # a later change must not be read
+    _git(repo, "-c", "user.name=t", "-c", "user.email=t@t", "commit", "-qam", "two")
+    base = dict(repo="owner/clips", commit=commit, sport="soccer", camera="main",
+                surface="grass", licence="none", split="dev")
+    sources = [Source(id="clip", path="clip.mp4", **base),
+               Source(id="folder", path="stills", **base),
+               Source(id="glob", path="stills/f[12].jpg", **base)]
+    out = tmp_path / "cache"
+    log: list[str] = []
+    materialise(sources, root=out, mirror=tmp_path / "mirror", log=log.append)
+    assert (out / "clip" / "clip.mp4").read_bytes() == b"first"
+    assert sorted(p.name for p in (out / "folder").glob("*.jpg")) == ["f0.jpg", "f1.jpg",
+                                                                       "f2.jpg"]
+    assert sorted(p.name for p in (out / "glob").glob("*.jpg")) == ["f1.jpg", "f2.jpg"]
+    materialise(sources, root=out, mirror=tmp_path / "mirror", log=log.append)
+    assert log[-3:] == ["clip: up to date", "folder: up to date", "glob: up to date"]
+    with pytest.raises(OSError, match="missing.mp4 not found"):
+        materialise([Source(id="gone", path="missing.mp4", **base)], root=out,
+                    mirror=tmp_path / "mirror", log=log.append)
+
+
+def _label_file(path: Path, h: np.ndarray, size: tuple[int, int], ids: list[int]) -> None:
+    kp = np.zeros((57, 3))
+    for i in ids:
+        q = h @ np.array([*EAGLE_KEYPOINTS_M[i], 1.0])
+        kp[i] = (q[0] / q[2] / size[0], q[1] / q[2] / size[1], 2)
+    path.write_text("0 0.5 0.5 1 1 " + " ".join(f"{v:.6f}" for v in kp.ravel()))
+
+
+def test_eagle_label_gives_the_camera_homography(tmp_path):
+    cam = PTZCamera(2800.0, np.radians(25.0), np.radians(-11.0), np.array([52.0, -18.0, 12.0]),
+                    (960, 540))
+    ids = [8, 9, 10, 11, 48, 49]  # the left penalty area, its mark and the 16 m line's middle
+    _label_file(tmp_path / "a.txt", cam.homography, (960, 540), ids)
+    h = homography_from_eagle_label(tmp_path / "a.txt", (960, 540))
+    assert iou_part(h, cam.homography, (960, 540), (0, 0, 105, 68)) > 0.995
+    pts = np.array([EAGLE_KEYPOINTS_M[i] for i in ids])
+    assert (np.c_[pts, np.ones(len(pts))] @ h[2] > 0).all()  # in front of the camera
+    _label_file(tmp_path / "b.txt", cam.homography, (960, 540), [14, 42, 15])  # one line
+    assert homography_from_eagle_label(tmp_path / "b.txt", (960, 540)) is None
+    (tmp_path / "c.txt").write_text("0 0.5 0.5")
+    with pytest.raises(ValueError, match="Eagle keypoint label"):
+        homography_from_eagle_label(tmp_path / "c.txt", (960, 540))
+
+
+def painted_frame(h: np.ndarray, seed: int = 0) -> np.ndarray:
+    """A grass-and-crowd frame with the template painted white under ``h`` (12 cm lines)."""
+    rng = np.random.default_rng(seed)
+    crowd = cv2.resize(rng.integers(0, 256, (120, 214, 3)).astype(np.float32), SIZE,
+                       interpolation=cv2.INTER_NEAREST)
+    surface = render_surface_mask(h, SOCCER, SIZE) >= 128
+    grass = np.float32([55, 135, 75]) + rng.normal(0, 3, (SIZE[1], SIZE[0], 3))
+    img = np.where(surface[..., None], grass, crowd)
+    alpha = render_edges(h, SOCCER, SIZE, physical_width=True).astype(np.float32)[..., None]
+    img = img * (1 - alpha / 255) + np.float32([235, 238, 240]) * alpha / 255
+    return np.clip(img, 0, 255).astype(np.uint8)
+
+
+def test_image_support_tells_the_right_pose_from_one_two_metres_off():
+    cam = load_prior("worldcup").sample(1, seed=4)[0]
+    ridges = RidgeImage(painted_frame(cam.homography))
+    right = image_support(ridges, cam.homography, SOCCER)
+    off = image_support(ridges, cam.homography @ np.array([[1, 0, 2.0], [0, 1, 1.0],
+                                                            [0, 0, 1]]), SOCCER)
+    assert right.points > 100 and right.support > 0.5  # far 12 cm lines are sub-pixel
+    assert off.support < 0.15
+
+
+@pytest.fixture(scope="module")
+def tiny_clip(tmp_path_factory):
+    """A 12-frame synthetic pan of one camera (a clip made here) and a database holding that
+    camera's centre."""
+    folder = tmp_path_factory.mktemp("clip")
+    prior = dataclasses.replace(load_prior("worldcup"), center_std=np.zeros(3))
+    db = build_database(load_feature("hog"), prior, SOCCER, n=3000, seed=1, progress=False)
+    db.save(folder / "db.npz")
+    cam = PTZCamera(3000.0, np.radians(-8.0), np.radians(-11.0), prior.center_mean, SIZE)
+    writer = cv2.VideoWriter(str(folder / "pan.avi"), cv2.VideoWriter_fourcc(*"MJPG"), 25, SIZE)
+    for i in range(12):
+        c = dataclasses.replace(cam, pan=cam.pan + np.radians(0.3 * i))
+        writer.write(painted_frame(c.homography, seed=i))
+    writer.release()
+    return folder
+
+
+def test_bench_footage_on_a_clip(tiny_clip, capsys, tmp_path):
+    rc = cli_main(["bench", "footage", str(tiny_clip / "pan.avi"), "--database",
+                   str(tiny_clip / "db.npz"), "--fallback", "none", "--detector", "classical",
+                   "--sheets", str(tmp_path / "sheets")])
+    out = capsys.readouterr().out
+    assert rc == 0
+    line = next(x for x in out.splitlines() if x.startswith("pan.avi"))
+    frames, trusted = line.split(": ")[1].split(" frames, trusted ")
+    assert int(frames) == 12
+    assert int(trusted.split()[0]) >= 10, out
+    check = next(x for x in out.splitlines() if "image check" in x)
+    assert float(check.split("image check: ")[1].split(" %")[0]) >= 90.0, out
+    sheet = cv2.imread(str(tmp_path / "sheets" / "dev_pan.avi.png"))
+    assert sheet is not None and sheet.shape[1] == 3 * 640
