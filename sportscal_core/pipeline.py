@@ -35,6 +35,8 @@ edges <= 1.3 deg, on ``bench synthetic`` <= 0.7 (tennis) and 1.1 deg (ice hockey
 rotated by several degrees is the refinement folding template lines onto the few observed
 ones (ice hockey, 300 frames within 5 m: all 5 trusted answers with IoU_part < 0.8 had 2.3-5.8
 deg; WorldCup: the two answers above 2 deg score 0.04 and 0.78)."""
+AMBIGUOUS = "too few markings in view (ambiguous)"
+"""Reason of a frame whose markings in view do not determine a camera on their own."""
 
 
 @dataclass(frozen=True)
@@ -147,7 +149,7 @@ class Calibrator:
         """(ok, reason, confidence) of an alignment."""
         conf = confidence_from_alignment(a)
         if a.structure < MIN_STRUCTURE:
-            return False, "too few markings in view (ambiguous)", conf
+            return False, AMBIGUOUS, conf
         if abs(a.camera.horizon_roll) > self.max_roll:
             return False, "implausible camera roll", conf
         if conf < self.config.confidence_threshold:

@@ -6,7 +6,12 @@ fast whip pan, a lost stretch), the same frame is relocalised by retrieval. Stat
 
 * ``tracking``: refined from the previous frame;
 * ``relocalising``: found again by retrieval in this frame;
-* ``lost``: no trusted pose in this frame.
+* ``lost``: no trusted pose in this frame. The last trusted pose is still kept for up to
+  ``hold_frames`` such frames, and the next frame is tracked from it first.
+
+A tracked frame close to the last trusted pose is trusted on fewer markings than a single
+frame needs (a centre circle and the halfway line alone are ambiguous in one frame, not in a
+shot whose earlier frames showed more).
 
 The centre of a broadcast camera does not move during a match, and a programme cuts between
 a few such cameras. Once enough consecutive frames of one camera were tracked with high
@@ -25,7 +30,7 @@ from pathlib import Path
 import numpy as np
 
 from .camera import PTZCamera
-from .pipeline import Calibrator, CameraEstimate
+from .pipeline import AMBIGUOUS, Calibrator, CameraEstimate
 from .refine import Alignment, RefineConfig, observe, refine
 
 TRACKING = "tracking"
@@ -51,6 +56,16 @@ class TrackerConfig:
     """Frames at least this confident feed the centre estimate."""
     same_camera_m: float = 5.0
     """A pose whose centre is within this distance of a fixed centre is that camera's."""
+    hold_frames: int = 12
+    """Refused frames in a row (a player across the lines, a graphics wipe) through which the
+    last trusted pose is kept to track the next frame from (0: lost at once)."""
+    near_pan_deg: float = 3.0
+    """A tracked pose this close in pan (and ``near_tilt_deg``, ``near_zoom``) to the last
+    trusted one is trusted on fewer markings than a single frame needs: the shot's earlier
+    frames settle which lines these are."""
+    near_tilt_deg: float = 2.0
+    near_zoom: float = 0.15
+    """|log(f / f_previous)|."""
 
 
 class Tracker:
@@ -68,6 +83,7 @@ class Tracker:
         elif self.center_file is not None and self.center_file.is_file():
             self.centers = load_centers(self.center_file)
         self._previous: PTZCamera | None = None
+        self._misses = 0  # refused frames in a row since the last trusted one
         self._track_center: np.ndarray | None = None  # fixed centre of the tracked camera
         self._pending: list[np.ndarray] = []  # centres of the current, not yet fixed camera
 
@@ -78,13 +94,28 @@ class Tracker:
 
     @property
     def state(self) -> str:
-        """``tracking`` while a previous pose is held, else ``lost``."""
-        return TRACKING if self._previous is not None else LOST
+        """``tracking`` while the last frame was trusted, else ``lost`` (the last trusted pose
+        may still be held to track from: ``hold_frames``)."""
+        return TRACKING if self._previous is not None and not self._misses else LOST
 
     def reset(self) -> None:
         """Forget the previous pose (e.g. on a known cut); fixed centres are kept."""
         self._previous = self._track_center = None
         self._pending = []
+        self._misses = 0
+
+    def _miss(self) -> None:
+        """A refused frame: keep the last trusted pose for up to ``hold_frames`` of them."""
+        self._misses += 1
+        if self._misses > self.config.hold_frames:
+            self._previous = self._track_center = None
+
+    def _near_previous(self, camera: PTZCamera) -> bool:
+        """Is ``camera`` within the near-pan/tilt/zoom limits of the last trusted pose?"""
+        p, c = self._previous, self.config
+        return (p is not None and abs(np.degrees(camera.pan - p.pan)) <= c.near_pan_deg
+                and abs(np.degrees(camera.tilt - p.tilt)) <= c.near_tilt_deg
+                and abs(np.log(camera.focal_length / p.focal_length)) <= c.near_zoom)
 
     def fixed_center(self, center: np.ndarray) -> np.ndarray | None:
         """The fixed centre nearest to ``center`` (m), if one is within ``same_camera_m``."""
@@ -100,7 +131,7 @@ class Tracker:
         cal.check_edges(edges)
         levels = observe(edges, cal.config.refine)
         if not cal.has_markings(levels):
-            self._previous = None
+            self._miss()
             return CameraEstimate(False, "no field markings", 0.0, None, None,
                                   timing_ms={"total": 1e3 * (time.perf_counter() - t0)},
                                   state=LOST)
@@ -111,6 +142,10 @@ class Tracker:
             t2 = time.perf_counter()
             est = cal.estimate(a, {**timing, "track": 1e3 * (t2 - t1),
                                    "total": 1e3 * (t2 - t0)}, TRACKING)
+            if (not est.ok and est.reason == AMBIGUOUS and self._near_previous(a.camera)
+                    and est.confidence >= cal.config.confidence_threshold
+                    and abs(a.camera.horizon_roll) <= cal.max_roll and not a.contradicted):
+                est = replace(est, ok=True, reason="")
             if est.ok:
                 return self._accept(est)
             t1 = t2
@@ -126,7 +161,7 @@ class Tracker:
         est = cal.estimate(a, timing, RELOCALISING)
         if est.ok:
             return self._accept(est)
-        self._previous = None
+        self._miss()
         return replace(est, state=LOST)
 
     def _identify(self, levels, a: Alignment) -> tuple[Alignment, np.ndarray | None]:
@@ -153,7 +188,7 @@ class Tracker:
         return refine(levels, self.calibrator.template, [start], cfg)
 
     def _accept(self, est: CameraEstimate) -> CameraEstimate:
-        self._previous = est.camera
+        self._previous, self._misses = est.camera, 0
         cfg = self.config
         if (cfg.center_frames > 0 and est.confidence >= cfg.center_confidence
                 and self._track_center is None):

@@ -65,6 +65,19 @@ def test_lost_stretch_then_recovery(calibrator):
     assert est.state == TRACKING
 
 
+@pytest.mark.parametrize("hold, after", [(12, TRACKING), (0, RELOCALISING)])
+def test_a_refused_frame_inside_a_shot_does_not_lose_the_camera(calibrator, hold, after):
+    tracker = Tracker(calibrator, TrackerConfig(hold_frames=hold))
+    for i in range(4):
+        assert tracker.update(edges_of(operator_camera(i))).ok
+    est = tracker.update(np.zeros((720, 1280), np.uint8))  # a graphics wipe, say
+    assert not est.ok and est.state == LOST and tracker.state == LOST
+    cam = operator_camera(5)
+    est = tracker.update(edges_of(cam))
+    assert est.ok and est.state == after
+    assert iou_part(est.homography, cam.homography, SIZE, RECT) > 0.97
+
+
 def test_cut_to_another_view_relocalises_in_the_same_frame(calibrator):
     tracker = Tracker(calibrator)
     for i in range(3):
