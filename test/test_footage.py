@@ -177,3 +177,5 @@ def test_bench_footage_on_a_clip(tiny_clip, capsys, tmp_path):
     assert float(check.split("image check: ")[1].split(" %")[0]) >= 90.0, out
     sheet = cv2.imread(str(tmp_path / "sheets" / "dev_pan.avi.png"))
     assert sheet is not None and sheet.shape[1] == 3 * 640
+    rows = (tmp_path / "sheets" / "dev_pan.avi.jsonl").read_text().splitlines()
+    assert len(rows) == 12 and all(k in rows[0] for k in ("\"ok\"", "\"support\""))

@@ -13,12 +13,15 @@ reason, detector and calibrator ms, and for trusted poses:
   of frames right (>= 0.95 by default), the trusted wrong (< 0.8) and the mean.
 
 A contact sheet per source (``--sheets DIR``, PNG) shows sampled frames with the template drawn
-under the pose (green: trusted, red: refused, with the reason) and the detector's edges beside.
+under the pose (green: trusted, red: refused, with the reason) and the detector's edges beside;
+``<split>_<source>.jsonl`` beside it holds every frame's outcome.
 The held-out split is reported apart and must not be used for tuning.
 """
 from __future__ import annotations
 
 import argparse
+import dataclasses
+import json
 import time
 from collections import Counter
 from dataclasses import dataclass, field
@@ -145,7 +148,6 @@ def _sheet(tiles: list[np.ndarray], path: Path) -> None:
     blank = np.zeros_like(tiles[0])
     tiles = tiles + [blank] * (-len(tiles) % cols)
     rows = [np.hstack(tiles[i:i + cols]) for i in range(0, len(tiles), cols)]
-    path.parent.mkdir(parents=True, exist_ok=True)
     cv2.imwrite(str(path), np.vstack(rows))
 
 
@@ -196,7 +198,11 @@ def _run_source(src: BenchSource, cal, args: argparse.Namespace, split: str) -> 
                + (f" sup={r.support:.2f}" if r.support is not None else "")
                + (f" iou={r.iou:.2f}" if r.iou is not None else ""))
         tiles.append(_tile(fr.image, edges, est, template, cap, r.ok))
-    _sheet(tiles, Path(args.sheets) / f"{split}_{src.name}.png")
+    sheets = Path(args.sheets)
+    sheets.mkdir(parents=True, exist_ok=True)
+    _sheet(tiles, sheets / f"{split}_{src.name}.png")
+    with open(sheets / f"{split}_{src.name}.jsonl", "w") as f:
+        f.writelines(json.dumps(dataclasses.asdict(r)) + "\n" for r in results)
     return results
 
 
