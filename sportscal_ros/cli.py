@@ -4,6 +4,7 @@
     sportscal-bag play DIR [--rate R] [--loop | --loops N] [--topics T...] [--wait-subscribers S]
                   [--min-subscribers N]
     sportscal-bag info DIR [--check] [--json]
+    sportscal-bag reindex DIR
     sportscal-bag from-video MATCH.mp4 -o DIR [--fps F] [--compressed | --raw] [--frame-id camera]
     sportscal-bag make-bundled [--out bags] [--force]
 
@@ -54,6 +55,13 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--check", action="store_true", help="also read every message")
     p.add_argument("--json", action="store_true", help="print JSON")
     p.set_defaults(module="info")
+
+    p = sub.add_parser("reindex", help="rewrite a bag with a summary, indexes and CRCs",
+                       description="Repair a killed recording (no MCAP summary/footer) or a "
+                                   "bag with damaged chunks: every readable message is "
+                                   "copied into a complete bag that replaces it.")
+    p.add_argument("bag", help="bag folder")
+    p.set_defaults(module="reindex")
 
     p = sub.add_parser("from-video", help="video file -> bag of camera frames",
                        description="Read a video with OpenCV and write its frames as JPEG "

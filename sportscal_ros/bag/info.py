@@ -1,8 +1,10 @@
 """``sportscal-bag info DIR``: topics, types, message counts, duration of a bag.
 
-Reads the summary only (fast); ``--check`` also reads every message (decompression and CRC
-checks). A bag that is damaged is described as far as it is readable, the damage is reported,
-and the exit status is 1.
+Reads the summary only (fast). ``--check`` reads everything and names what is broken: the
+summary CRC, the data-section CRC, every chunk (its record against its index, decompression,
+CRC), every message's CDR (deserialised with rosbags as its schema's type) and the counts
+against the summary. A damaged chunk is skipped and the others are still read; a damaged bag
+is described as far as it is readable, its problems are listed, and the exit status is 1.
 """
 from __future__ import annotations
 
@@ -10,50 +12,63 @@ import json
 import time
 from pathlib import Path
 
-from .store import BagReader
+from .store import BagError, BagReader, ensure_type, typestore
 
 
-def _chunk_compressions(reader: BagReader) -> set[str]:
-    """Chunk compressions from rosbags' MCAP index (empty string: uncompressed)."""
-    found: set[str] = set()
-    storage = getattr(getattr(reader, "_reader", None), "storage", None)
-    for st in getattr(storage, "storages", [storage]):
-        for chunk in getattr(st, "chunks", []) or []:
-            found.add(getattr(chunk, "compression", ""))
-    return found
+def check_messages(reader: BagReader) -> tuple[dict[str, int], list[str]]:
+    """Read every message: per-topic counts of the messages read, and the problems found
+    (damaged chunks, CDR that does not deserialise, data-section CRC, counts)."""
+    counted: dict[str, int] = {}
+    bad_cdr: list[str] = []
+    definitions = {s.name: s.data.decode("utf-8", "replace")
+                   for f in reader.files for s in f.schemas.values()}
+    store = typestore()
+    for k, msg in enumerate(reader.messages()):
+        counted[msg.topic] = counted.get(msg.topic, 0) + 1
+        try:
+            ensure_type(msg.msgtype, definitions.get(msg.msgtype))
+            store.deserialize_cdr(msg.data, msg.msgtype)
+        except BagError as exc:
+            bad_cdr.append(f"cannot check the CDR of {msg.topic}: {exc}")
+        except Exception as exc:  # noqa: BLE001 - any deserialisation failure is the finding
+            sec, nsec = divmod(msg.timestamp_ns, 1_000_000_000)
+            bad_cdr.append(f"message {k} on {msg.topic} at {sec}.{nsec:09d} s does not "
+                           f"deserialise as {msg.msgtype}: {type(exc).__name__}: {exc}")
+    problems = list(reader.problems) + list(dict.fromkeys(bad_cdr))
+    for f in reader.files:
+        crc = f.data_section_problem()
+        if crc:
+            problems.append(f"{f.path}: {crc}")
+    if not reader.tolerant:
+        short = [f"{t.name} read {counted.get(t.name, 0)} of {t.count}"
+                 for t in reader.topics.values() if counted.get(t.name, 0) != t.count]
+        if short:
+            problems.append("message counts differ from the summary: " + ", ".join(short))
+    return counted, problems
 
 
 def bag_info(bag: str | Path, check: bool = False) -> dict:
     """What :func:`format_info` prints, as a dict (``error`` None for an intact bag)."""
     path = Path(bag)
     with BagReader(path) as reader:
-        comp = set(reader.compression) or _chunk_compressions(reader)
-        counted = None
-        if check and not reader.tolerant:
-            counted = {}
-            for msg in reader.messages():
-                counted[msg.topic] = counted.get(msg.topic, 0) + 1
-        files = sorted(path.glob("*.mcap")) if path.is_dir() else [path]
+        counted, problems = check_messages(reader) if check else (None, list(reader.problems))
         topics = [{"name": t.name, "type": t.msgtype, "count": t.count,
                    "type_hash": t.type_hash} for t in reader.topics.values()]
-        error = reader.error
-        if counted is not None and not error:
-            short = {t["name"]: (counted.get(t["name"], 0), t["count"]) for t in topics
-                     if counted.get(t["name"], 0) != t["count"]}
-            if short:
-                error = "message counts differ from the summary: " + ", ".join(
-                    f"{k} read {a} of {b}" for k, (a, b) in short.items())
         if counted is not None:
             for t in topics:
                 t["read"] = counted.get(t["name"], 0)
+        crcs = [f.chunk_crcs for f in reader.files if f.chunk_crcs is not None]
+        files = [f.path for f in reader.files]
         return {
             "path": str(path), "storage": reader.storage, "version": reader.version,
-            "compression": sorted(c or "none" for c in comp),
+            "compression": sorted(c or "none" for c in reader.compression),
+            "chunk_crcs": all(crcs) if crcs else None,
             "files": [{"name": f.name, "bytes": f.stat().st_size} for f in files],
             "bytes": sum(f.stat().st_size for f in files),
             "duration_s": reader.duration_s, "start_ns": reader.start_ns,
             "end_ns": reader.end_ns, "messages": reader.message_count,
-            "topics": topics, "tolerant_read": reader.tolerant, "error": error,
+            "topics": topics, "tolerant_read": reader.tolerant,
+            "problems": problems, "error": "; ".join(problems) if problems else None,
         }
 
 
@@ -66,10 +81,12 @@ def format_info(info: dict) -> str:
 
     version = f"rosbag2 metadata version {info['version']}" if info["version"] else \
         "no readable metadata.yaml"
+    crcs = {True: "", False: " (chunks without CRCs: damage inside them shows only if they "
+                            "fail to decompress or deserialise)", None: ""}[info["chunk_crcs"]]
     lines = [
         f"bag:          {info['path']}",
         f"storage:      {info['storage']} ({version}); chunk compression: "
-        f"{', '.join(info['compression']) or 'unknown'}",
+        f"{', '.join(info['compression']) or 'unknown'}{crcs}",
         "files:        " + ", ".join(f"{f['name']} ({f['bytes'] / 1e6:.2f} MB)"
                                      for f in info["files"]),
         f"duration:     {info['duration_s']:.3f} s",
@@ -84,8 +101,7 @@ def format_info(info: dict) -> str:
         read = f" (read {t['read']})" if "read" in t else ""
         lines.append(f"  {t['name']:<{width}}  {t['type']:<{twidth}}  {t['count']:>6} msgs"
                      f"{read}  {t['type_hash']}".rstrip())
-    if info["error"]:
-        lines.append(f"error:        {info['error']}")
+    lines += [f"error:        {p}" for p in info["problems"]]
     return "\n".join(lines)
 
 

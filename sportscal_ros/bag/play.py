@@ -6,8 +6,10 @@ are kept (divided by ``--rate``). Header stamps are not rewritten. ``--loop`` re
 ``--loops N`` N times. Publishers use the QoS the bag recorded (reliable, depth 10 when it
 recorded none). ``--wait-subscribers S`` waits up to S seconds until every played topic has a
 subscriber, ``--min-subscribers N`` until it has N (otherwise the first frames go out before
-discovery finishes: a recorder that matched first does not mean the node under test has). A
-damaged bag plays up to the damage; then the error is printed and the exit status is 1.
+discovery finishes: a recorder that matched first does not mean the node under test has).
+A damaged bag plays everything readable: a corrupt chunk is skipped with a warning that names
+its time range, the chunks after it are played, a bag cut short plays up to the cut; the
+problems are printed again at the end and the exit status is 1.
 """
 from __future__ import annotations
 
@@ -44,8 +46,8 @@ def play(bag: str | Path, rate: float = 1.0, loop: bool = False, loops: int = 1,
     if min_subscribers < 1:
         raise ValueError(f"--min-subscribers must be at least 1, got {min_subscribers}")
     reader = BagReader(bag)
-    if reader.error:
-        log(f"play: warning: {reader.error}")
+    for problem in reader.problems:
+        log(f"play: warning: {problem}")
     chosen = list(reader.topics) if not topics else \
         [t if t.startswith("/") else "/" + t for t in topics]
     unknown = [t for t in chosen if t not in reader.topics]
@@ -94,7 +96,7 @@ def play(bag: str | Path, rate: float = 1.0, loop: bool = False, loops: int = 1,
         while rclpy.ok():
             passes += 1
             wall0, bag0 = time.monotonic(), None
-            for msg in reader.messages(pubs):
+            for msg in reader.messages(pubs, on_problem=lambda p: log(f"play: warning: {p}")):
                 if bag0 is None:
                     bag0 = msg.timestamp_ns
                 target = wall0 + (msg.timestamp_ns - bag0) / 1e9 / rate
@@ -114,13 +116,14 @@ def play(bag: str | Path, rate: float = 1.0, loop: bool = False, loops: int = 1,
                     continue
                 pubs[msg.topic].publish(ros_msg)
                 sent += 1
-            if reader.error or not (loop or passes < loops):
+            if not (loop or passes < loops):
                 break
         log(f"play: published {sent} messages from {bag} in "
             f"{time.monotonic() - t_start:.1f} s ({passes} pass{'es' if passes > 1 else ''})"
             + (f", {bad} undecodable" if bad else ""))
-        if reader.error:
-            log(f"play: error: {reader.error}")
+        if reader.problems:
+            for problem in reader.problems:
+                log(f"play: error: {problem}")
             status = 1
         elif bad:
             status = 1

@@ -6,7 +6,10 @@ publishers' reliability and durability (reliable only when every publisher is re
 (``sensor_msgs/msg/Image`` or ``sensor_msgs/Image``). Messages are written as they arrive,
 stamped with their receive time. SIGINT/SIGTERM, ``--duration`` or ``--max-messages`` stop the
 recording; the bag is then closed properly (summary, metadata.yaml), so everything received is
-kept.
+kept. A recorder that is killed (SIGKILL, a crash, power loss of the process) keeps every chunk
+but the open one: a chunk is closed when it spans ``CHUNK_MAX_S`` (0.5 s) of bag time or, on a
+timer, when its first message is that old, and metadata.yaml is rewritten with every chunk.
+``sportscal-bag reindex DIR`` then gives the bag back its summary.
 """
 from __future__ import annotations
 
@@ -14,9 +17,11 @@ import sys
 import time
 from pathlib import Path
 
-from .store import BagWriter, _ensure_type
+from .store import CHUNK_MAX_S, BagWriter, ensure_type
 
 DISCOVERY_PERIOD_S = 0.2
+FLUSH_PERIOD_S = 0.1
+"""How often the recorder looks for an open chunk older than ``CHUNK_MAX_S``."""
 
 
 def parse_topic(spec: str) -> tuple[str, str | None]:
@@ -86,7 +91,7 @@ def record(topics: list[str], output: str | Path, duration: float | None = None,
                 continue
             kind = msgtype or infos[0].topic_type
             try:
-                _ensure_type(kind)
+                ensure_type(kind)
                 cls = message_class(kind)
             except Exception as exc:  # noqa: BLE001 - report and never record this topic
                 log(f"record: cannot record {topic} ({kind}): {exc}")
@@ -107,7 +112,13 @@ def record(topics: list[str], output: str | Path, duration: float | None = None,
             log(f"record: subscribed {topic} ({kind}, "
                 f"{'reliable' if reliable else 'best-effort'})")
 
+    def flush_old_chunk() -> None:
+        start = writer.chunk_start_ns
+        if start is not None and time.time_ns() - start >= CHUNK_MAX_S * 1e9:
+            writer.flush()
+
     node.create_timer(DISCOVERY_PERIOD_S, discover)
+    node.create_timer(FLUSH_PERIOD_S, flush_old_chunk)
     log(f"record: recording {', '.join(wanted)} into {writer.path} (Ctrl-C to stop)")
     try:
         while rclpy.ok():

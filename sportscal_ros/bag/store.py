@@ -1,39 +1,46 @@
-"""Reading and writing rosbag2 bags (MCAP storage, metadata version 9) with ``rosbags``.
+"""Reading and writing rosbag2 bags (MCAP storage, metadata version 9) with ``rosbags`` and
+``mcap``.
 
-Writing (:class:`BagWriter`): ``rosbags.rosbag2.Writer`` with the MCAP storage plugin,
-metadata.yaml version 9, each topic's message definition and RIHS01 type hash from rosbags'
-ROS 2 Jazzy type store (the same hashes the Jazzy message packages carry), and zstd
-compression of the MCAP chunks (``CompressionMode.STORAGE``: the file stays a plain ``.mcap``
-that ``ros2 bag``, Foxglove and the ``mcap`` tools read; metadata.yaml then says
-``compression_mode: ''`` as rosbag2's own MCAP chunk compression does). Messages are raw CDR
-bytes, e.g. ``rclpy.serialization.serialize_message(msg)``.
+Writing (:class:`BagWriter`): ``rosbags.rosbag2.Writer`` (metadata.yaml version 9, each topic's
+message definition and RIHS01 type hash from rosbags' ROS 2 Jazzy type store, the same hashes
+the Jazzy message packages carry) with :class:`~.mcap_storage.McapStorage`, which writes the
+MCAP file through the ``mcap`` library: zstd-compressed chunks with CRCs, the data-section CRC
+and the summary CRC. metadata.yaml says ``compression_mode: ''`` as rosbag2's own MCAP chunk
+compression does. Chunks hold at most :data:`CHUNK_MAX_S` of bag time and metadata.yaml is
+written when the bag is opened and again with every chunk (:mod:`.metadata`), so a killed
+recording keeps all but its last chunk and has a metadata.yaml (``sportscal-bag reindex``
+then adds the missing summary). Messages are raw CDR bytes, e.g.
+``rclpy.serialization.serialize_message(msg)``.
 
-Reading (:class:`BagReader`): ``rosbags.rosbag2.Reader`` for intact bags. A bag it refuses
-(a truncated ``.mcap`` after a crash or a cut copy, a missing or broken metadata.yaml) is read
-by a tolerant record-by-record MCAP scan instead, which keeps every message up to the first
-damaged record and then stops; a bag that opens but fails while its messages are read (a
-corrupt chunk) stops there too. Either way :attr:`BagReader.error` then says what is wrong and
-where, after the readable messages were yielded. Raw message bytes come out as ``bytes``:
+Reading (:class:`BagReader`): the ``mcap`` library, one chunk at a time (:mod:`.mcap_read`).
+A chunk that is damaged (CRC, decompression, a header that disagrees with its index) is
+skipped, reported with its time range, and every other chunk is still read; a file without
+summary (cut short, never closed) is scanned record by record up to where it ends; a missing
+or broken metadata.yaml (not YAML, not UTF-8) leaves the MCAP alone to be read.
+:attr:`BagReader.problems` lists what was wrong, :attr:`BagReader.error` joins them (None for
+an intact bag). Raw message bytes come out as ``bytes``:
 ``rclpy.serialization.deserialize_message(data, MsgClass)`` gives the rclpy message.
 
 No rclpy at import time (``write_msg`` imports ``rclpy.serialization`` when called).
 """
 from __future__ import annotations
 
-import struct
 import sys
-import zlib
-from collections.abc import Iterable, Iterator
+from collections.abc import Callable, Iterable, Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import yaml
 
-__all__ = ["BagError", "BagMessage", "BagReader", "BagWriter", "TopicSummary", "MCAP_MAGIC",
-           "typestore"]
+from .mcap_read import ChunkDamage, McapFile
+from .metadata import INCOMPLETE_KEY, read_metadata, write_snapshot
 
-MCAP_MAGIC = b"\x89MCAP0\r\n"
+__all__ = ["BagError", "BagMessage", "BagReader", "BagWriter", "CHUNK_MAX_S", "TopicSummary",
+           "ensure_type", "type_name", "typestore"]
+
 METADATA_VERSION = 9
+CHUNK_MAX_S = 0.5
+"""Longest stretch of bag time (s) one chunk holds: what a killed recording can lose."""
 
 
 class BagError(Exception):
@@ -73,12 +80,16 @@ def typestore():
     return _TYPESTORE
 
 
-def _ensure_type(msgtype: str) -> None:
-    """Register a message type the Jazzy store lacks from its installed ``.msg`` file."""
+def ensure_type(msgtype: str, definition: str | None = None) -> None:
+    """Register a message type the Jazzy store lacks: from ``definition`` (a bag's ``ros2msg``
+    schema text) or else from its installed ``.msg`` file."""
     store = typestore()
     if msgtype in store.fielddefs:
         return
     from rosbags.typesys import get_types_from_msg
+    if definition:
+        store.register(get_types_from_msg(definition, msgtype))
+        return
     pkg, _, name = msgtype.partition("/msg/")
     for prefix in [Path(sys.prefix)] + [Path(p) for p in _ament_prefixes()]:
         path = prefix / "share" / pkg / "msg" / f"{name}.msg"
@@ -105,22 +116,24 @@ def _qos(reliable: bool, depth: int, transient_local: bool):
 
 
 class BagWriter:
-    """Write a new rosbag2 bag folder (MCAP, metadata v9, zstd-compressed chunks).
+    """Write a new rosbag2 bag folder (MCAP, metadata v9, zstd-compressed chunks with CRCs).
 
     Use as a context manager or call :meth:`close`; until closed the ``.mcap`` has no summary
-    and metadata.yaml does not exist. ``path`` must not exist yet.
+    and metadata.yaml is a snapshot marked incomplete. ``path`` must not exist yet.
     """
 
     def __init__(self, path: str | Path, compress: bool = True,
                  custom_data: dict[str, str] | None = None):
-        from rosbags.rosbag2 import (CompressionFormat, CompressionMode, StoragePlugin, Writer,
+        from rosbags.rosbag2 import (CompressionFormat, CompressionMode, StoragePlugin,
                                      WriterError)
+
+        from .mcap_storage import Rosbag2Writer
         self.path = Path(path)
         if self.path.exists():
             raise BagError(f"{self.path} exists already; give a new output folder")
         try:
-            self._writer = Writer(self.path, version=METADATA_VERSION,
-                                  storage_plugin=StoragePlugin.MCAP)
+            self._writer = Rosbag2Writer(self.path, version=METADATA_VERSION,
+                                         storage_plugin=StoragePlugin.MCAP)
             if compress:
                 self._writer.set_compression(CompressionMode.STORAGE, CompressionFormat.ZSTD)
             for key, value in (custom_data or {}).items():
@@ -128,9 +141,13 @@ class BagWriter:
             self._writer.open()
         except (WriterError, OSError) as exc:
             raise BagError(f"cannot create bag {self.path}: {exc}") from exc
+        self._mcap_name = self._writer.storage.path.name
         self._connections: dict[str, object] = {}
         self.counts: dict[str, int] = {}
+        self.chunk_start_ns: int | None = None
+        """Bag time of the first message of the open chunk (None: no open chunk)."""
         self._closed = False
+        write_snapshot(self._writer, self._mcap_name)
 
     @property
     def topics(self) -> list[str]:
@@ -141,11 +158,12 @@ class BagWriter:
         """Declare a topic (type ``pkg/msg/Name``) with the QoS its publisher offered."""
         if topic in self._connections:
             return
-        _ensure_type(msgtype)
+        ensure_type(msgtype)
         self._connections[topic] = self._writer.add_connection(
             topic, msgtype, typestore=typestore(),
             offered_qos_profiles=[_qos(reliable, depth, transient_local)])
         self.counts[topic] = 0
+        write_snapshot(self._writer, self._mcap_name)
 
     def write(self, topic: str, timestamp_ns: int, data: bytes) -> None:
         """Append raw CDR bytes of a declared topic at ``timestamp_ns`` (bag time)."""
@@ -153,8 +171,21 @@ class BagWriter:
             conn = self._connections[topic]
         except KeyError:
             raise BagError(f"topic {topic!r} not declared (add_topic first)") from None
-        self._writer.write(conn, int(timestamp_ns), bytes(data))
+        timestamp_ns = int(timestamp_ns)
+        if self.chunk_start_ns is not None and \
+                abs(timestamp_ns - self.chunk_start_ns) >= CHUNK_MAX_S * 1e9:
+            self.flush()
+        if self.chunk_start_ns is None:
+            self.chunk_start_ns = timestamp_ns
+        self._writer.write(conn, timestamp_ns, bytes(data))
         self.counts[topic] += 1
+
+    def flush(self) -> None:
+        """Close the open chunk, hand the file to the OS and update metadata.yaml."""
+        if self.chunk_start_ns is not None and not self._closed:
+            self._writer.storage.flush()
+            self.chunk_start_ns = None
+            write_snapshot(self._writer, self._mcap_name)
 
     def write_msg(self, topic: str, timestamp_ns: int, msg) -> None:
         """Serialize an rclpy message and append it (the topic is declared on first use).
@@ -170,7 +201,7 @@ class BagWriter:
         self.write(topic, timestamp_ns, store.serialize_cdr(store.deserialize_cdr(raw, kind), kind))
 
     def close(self) -> None:
-        """Write the MCAP summary and metadata.yaml (idempotent)."""
+        """Write the MCAP summary and the final metadata.yaml (idempotent)."""
         if not self._closed:
             self._closed = True
             self._writer.close()
@@ -192,142 +223,155 @@ def type_name(msg_or_class) -> str:
 # --------------------------------------------------------------------------- reading
 
 
-def _mcap_files(path: Path) -> list[Path]:
-    """The .mcap files of a bag folder (metadata order if readable, else sorted) or file."""
-    if path.is_file():
-        return [path]
-    meta = path / "metadata.yaml"
-    if meta.is_file():
-        try:
-            info = yaml.safe_load(meta.read_text())["rosbag2_bagfile_information"]
-            files = [path / p for p in info["relative_file_paths"]]
-            if files and all(f.is_file() for f in files):
-                return files
-        except (yaml.YAMLError, KeyError, TypeError, OSError):
-            pass
-    return sorted(path.glob("*.mcap"))
-
-
 class BagReader:
     """Read a bag folder (or a single ``.mcap`` file); see the module docstring.
 
     Attributes after opening: ``topics`` (name -> :class:`TopicSummary`), ``start_ns``,
     ``end_ns`` (bag times of the first and last message), ``message_count``, ``version``
-    (metadata version or None), ``storage`` (``mcap``), ``compression`` (chunk compressions
-    seen, e.g. ``{'zstd'}``; only known after a scan), ``error`` (None, or what is wrong: set
-    at opening for a bag only the tolerant scan can read, and by :meth:`messages` when it
-    stops early), ``tolerant`` (True when the tolerant scan is used).
+    (metadata version or None), ``storage`` (``mcap``), ``compression`` (chunk compressions,
+    e.g. ``{'zstd'}``), ``files`` (the :class:`~.mcap_read.McapFile` of each ``.mcap``),
+    ``tolerant`` (True when a file has no intact summary and was scanned), ``problems`` (what
+    is wrong, in the order found; :meth:`messages` adds each chunk it skips), ``damages``
+    (the skipped chunks and cuts among them, as :class:`~.mcap_read.ChunkDamage`) and
+    ``error`` (the problems joined, None for an intact bag).
     """
 
     def __init__(self, path: str | Path):
         self.path = Path(path)
         if not self.path.exists():
             raise BagError(f"no such bag: {self.path}")
-        self.error: str | None = None
-        self.tolerant = False
-        self.version: int | None = None
-        self.storage = "mcap"
-        self.compression: set[str] = set()
-        self.topics: dict[str, TopicSummary] = {}
-        self.start_ns = 0
-        self.end_ns = 0
-        self.message_count = 0
-        self._read_metadata_version()
+        self.problems: list[str] = []
+        self.damages: list[ChunkDamage] = []
+        self.metadata: dict | None = None
+        if self.path.is_dir():
+            self.metadata, problem = read_metadata(self.path)
+            if problem:
+                self._problem(f"{problem}: the MCAP alone is read")
+            elif INCOMPLETE_KEY in (self.metadata.get("custom_data") or {}):
+                self._problem(f"{self.path} is a recording that was not closed (killed?): "
+                              "`sportscal-bag reindex` repairs it")
+        self.version = _int_or_none((self.metadata or {}).get("version"))
+        self.storage = str((self.metadata or {}).get("storage_identifier", "mcap"))
+        paths = self._mcap_paths()
+        if not paths:
+            raise BagError(f"cannot read bag {self.path}: no .mcap file in it")
+        self.files: list[McapFile] = []
         try:
-            self._open_rosbags()
-        except Exception as exc:  # noqa: BLE001 - any refusal: try the tolerant scan
-            reason = _describe(exc)
-            self._reader = None
-            files = _mcap_files(self.path)
-            if not files:
-                raise BagError(f"cannot read bag {self.path}: {reason}") from exc
-            self.tolerant = True
-            self._scan_summary(files)
-            problem = self.error
-            self.error = (f"rosbags cannot open {self.path} ({reason})"
-                          + (f"; {problem}" if problem else ""))
+            for p in paths:
+                self.files.append(McapFile(p))
+        except (ValueError, OSError) as exc:
+            self.close()
+            raise BagError(f"cannot read bag {self.path}: {exc}") from exc
+        self.tolerant = any(f.summary is None for f in self.files)
+        for f in self.files:
+            if f.summary_problem:
+                self._problem(f"{f.path}: {f.summary_problem}; read record by record")
+        self.topics: dict[str, TopicSummary] = {}
+        self.start_ns = self.end_ns = self.message_count = 0
+        if self.tolerant:
+            self._count_by_scanning()
+        else:
+            self._count_from_summaries()
 
-    # ------------------------------------------------------------------ rosbags (intact bags)
-    def _read_metadata_version(self) -> None:
-        meta = self.path / "metadata.yaml" if self.path.is_dir() else None
-        if meta is not None and meta.is_file():
-            try:
-                info = yaml.safe_load(meta.read_text())["rosbag2_bagfile_information"]
-                self.version = int(info["version"])
-                self.storage = str(info.get("storage_identifier", "mcap"))
-            except (yaml.YAMLError, KeyError, TypeError, ValueError, OSError):
-                self.version = None
+    # ------------------------------------------------------------------ opening
+    def _problem(self, text: str) -> None:
+        if text not in self.problems:
+            self.problems.append(text)
 
-    def _open_rosbags(self) -> None:
-        from rosbags.rosbag2 import Reader
-        reader = Reader(self.path)
-        reader.open()
-        self._reader = reader
-        self.message_count = int(reader.message_count)
-        self.start_ns = int(reader.start_time) if self.message_count else 0
-        self.end_ns = int(reader.end_time) - 1 if self.message_count else 0
-        for conn in reader.connections:
-            ts = self.topics.get(conn.topic)
-            if ts is None:
-                qos = [_plain_qos(q) for q in getattr(conn.ext, "offered_qos_profiles", [])]
-                self.topics[conn.topic] = TopicSummary(conn.topic, conn.msgtype, conn.msgcount,
-                                                       conn.digest or "", qos)
-            else:
-                ts.count += conn.msgcount
+    def _mcap_paths(self) -> list[Path]:
+        if self.path.is_file():
+            return [self.path]
+        listed = [self.path / p for p in (self.metadata or {}).get("relative_file_paths") or []
+                  if isinstance(p, str)]
+        if listed and all(p.is_file() for p in listed):
+            return listed
+        return sorted(self.path.glob("*.mcap"))
 
-    # ------------------------------------------------------------------ tolerant MCAP scan
-    def _scan_summary(self, files: list[Path]) -> None:
-        counts: dict[str, int] = {}
-        types: dict[str, str] = {}
-        start, end, n = None, None, 0
-        scan = _McapScan(files)
-        for msg in scan.messages(with_data=False):
-            counts[msg.topic] = counts.get(msg.topic, 0) + 1
-            types[msg.topic] = msg.msgtype
-            start = msg.timestamp_ns if start is None else min(start, msg.timestamp_ns)
-            end = msg.timestamp_ns if end is None else max(end, msg.timestamp_ns)
-            n += 1
-        for topic, msgtype in scan.channel_types().items():
-            types.setdefault(topic, msgtype)
-        self.topics = {t: TopicSummary(t, types[t], counts.get(t, 0)) for t in types}
-        self.message_count = n
-        self.start_ns, self.end_ns = (start or 0), (end or 0)
-        self.compression = scan.compressions
-        self.error = scan.error
+    def _topic(self, channel, schema) -> TopicSummary:
+        ts = self.topics.get(channel.topic)
+        if ts is None:
+            msgtype = schema.name if schema is not None else ""
+            meta = self._topic_metadata().get(channel.topic, {})
+            qos = meta.get("offered_qos_profiles") or \
+                _yaml_list(channel.metadata.get("offered_qos_profiles", ""))
+            ts = self.topics[channel.topic] = TopicSummary(
+                channel.topic, msgtype, 0, str(meta.get("type_description_hash") or ""),
+                qos if isinstance(qos, list) else [])
+        return ts
+
+    def _topic_metadata(self) -> dict[str, dict]:
+        out = {}
+        for entry in (self.metadata or {}).get("topics_with_message_count") or []:
+            meta = entry.get("topic_metadata") if isinstance(entry, dict) else None
+            if isinstance(meta, dict) and "name" in meta:
+                out[meta["name"]] = meta
+        return out
+
+    def _count_from_summaries(self) -> None:
+        starts, ends = [], []
+        for f in self.files:
+            stats = f.summary.statistics
+            counts = stats.channel_message_counts if stats else {}
+            for cid, channel in f.channels.items():
+                self._topic(channel, f.schemas.get(channel.schema_id)).count += \
+                    int(counts.get(cid, 0))
+            if stats and stats.message_count:
+                self.message_count += stats.message_count
+                starts.append(stats.message_start_time)
+                ends.append(stats.message_end_time)
+        self.start_ns, self.end_ns = (min(starts), max(ends)) if starts else (0, 0)
+
+    def _count_by_scanning(self) -> None:
+        times = []
+        for msg in self.messages():
+            self.topics[msg.topic].count += 1
+            times.append(msg.timestamp_ns)
+        for f in self.files:
+            for channel in f.channels.values():
+                self._topic(channel, f.schemas.get(channel.schema_id))
+        self.message_count = len(times)
+        self.start_ns, self.end_ns = (min(times), max(times)) if times else (0, 0)
 
     # ------------------------------------------------------------------ public
+    @property
+    def error(self) -> str | None:
+        return "; ".join(self.problems) if self.problems else None
+
+    @property
+    def compression(self) -> set[str]:
+        return set().union(*(f.compressions for f in self.files))
+
     @property
     def duration_s(self) -> float:
         return (self.end_ns - self.start_ns) / 1e9 if self.message_count else 0.0
 
-    def messages(self, topics: Iterable[str] | None = None) -> Iterator[BagMessage]:
-        """Messages in bag-time order (of the chosen topics), until the end or the first
-        damage; after an early stop :attr:`error` says why."""
+    def messages(self, topics: Iterable[str] | None = None,
+                 on_problem: Callable[[str], None] | None = None) -> Iterator[BagMessage]:
+        """Every readable message (of the chosen topics), per chunk in bag-time order, chunks
+        in the order of their first message. A damaged chunk is skipped: its description
+        (file, byte offset, time range, what is wrong) is added to :attr:`problems` and, the
+        first time it is found, given to ``on_problem`` at once."""
         wanted = set(topics) if topics is not None else None
-        if self._reader is None:
-            scan = _McapScan(_mcap_files(self.path))
-            for msg in scan.messages():
-                if wanted is None or msg.topic in wanted:
-                    yield msg
-            self.compression |= scan.compressions
-            if scan.error:
-                self.error = scan.error
-            return
-        conns = [c for c in self._reader.connections if wanted is None or c.topic in wanted]
-        if not conns:
-            return
-        n = 0
-        try:
-            for conn, timestamp, data in self._reader.messages(connections=conns):
-                n += 1
-                yield BagMessage(conn.topic, conn.msgtype, int(timestamp), bytes(data))
-        except Exception as exc:  # noqa: BLE001 - damaged data: report and stop
-            self.error = f"bag {self.path} is damaged after {n} messages: {_describe(exc)}"
+
+        def damaged(d: ChunkDamage) -> None:
+            text = d.describe()
+            if text not in self.problems:
+                self.problems.append(text)
+                self.damages.append(d)
+                if on_problem is not None:
+                    on_problem(text)
+        for f in self.files:
+            for m in f.messages(damaged):
+                if wanted is None or m.channel.topic in wanted:
+                    if m.channel.topic not in self.topics:
+                        self._topic(m.channel, m.schema)
+                    yield BagMessage(m.channel.topic, m.schema.name if m.schema else "",
+                                     m.log_time, m.data)
 
     def close(self) -> None:
-        if self._reader is not None:
-            self._reader.close()
-            self._reader = None
+        for f in getattr(self, "files", []):
+            f.close()
+        self.files = []
 
     def __enter__(self) -> "BagReader":
         return self
@@ -336,130 +380,16 @@ class BagReader:
         self.close()
 
 
-def _plain_qos(qos) -> dict:
-    out = {}
-    for key, value in qos._asdict().items():
-        if hasattr(value, "name"):
-            value = value.name.lower()
-        elif hasattr(value, "_asdict"):
-            value = dict(value._asdict())
-        out[key] = value
-    return out
-
-
-def _describe(exc: BaseException) -> str:
-    text = str(exc).strip() or type(exc).__name__
-    return text if type(exc).__name__ in text else f"{type(exc).__name__}: {text}"
-
-
-class _Truncated(Exception):
-    pass
-
-
-class _McapScan:
-    """Record-by-record reader of MCAP files that stops at the first damaged record."""
-
-    def __init__(self, files: list[Path]):
-        self.files = files
-        self.error: str | None = None
-        self.compressions: set[str] = set()
-        self._schemas: dict[tuple[int, int], str] = {}
-        self._channels: dict[tuple[int, int], tuple[str, int]] = {}
-
-    def channel_types(self) -> dict[str, str]:
-        return {topic: self._schemas.get((f, sid), "") for (f, _), (topic, sid)
-                in self._channels.items()}
-
-    def messages(self, with_data: bool = True) -> Iterator[BagMessage]:
-        n = 0
-        for fi, path in enumerate(self.files):
-            try:
-                data = path.read_bytes()
-            except OSError as exc:
-                self.error = f"cannot read {path}: {exc.strerror}"
-                return
-            if not data.startswith(MCAP_MAGIC):
-                self.error = f"{path} is not an MCAP file (bad magic)"
-                return
-            try:
-                for msg in self._records(fi, data, len(MCAP_MAGIC), len(data), with_data):
-                    n += 1
-                    yield msg
-            except _Truncated as exc:
-                self.error = f"{path}: {exc}; kept the {n} messages before it"
-                return
-
-    def _records(self, fi: int, buf: bytes, pos: int, end: int, with_data: bool,
-                 in_chunk: bool = False) -> Iterator[BagMessage]:
-        while pos < end:
-            if end - pos < 9:
-                raise _Truncated(f"truncated at byte {pos} (partial record header)")
-            op = buf[pos]
-            (length,) = struct.unpack_from("<Q", buf, pos + 1)
-            body = pos + 9
-            if length > end - body:
-                raise _Truncated(f"truncated at byte {pos}: record 0x{op:02x} of {length} bytes, "
-                                 f"{end - body} left")
-            rec_end = body + length
-            try:
-                if op == 0x03:    # Schema
-                    (sid,) = struct.unpack_from("<H", buf, body)
-                    name, _ = _string(buf, body + 2)
-                    self._schemas[(fi, sid)] = name
-                elif op == 0x04:  # Channel
-                    cid, sid = struct.unpack_from("<HH", buf, body)
-                    topic, _ = _string(buf, body + 4)
-                    self._channels[(fi, cid)] = (topic, sid)
-                elif op == 0x05:  # Message
-                    cid, _seq, log_time = struct.unpack_from("<HIQ", buf, body)
-                    topic, sid = self._channels.get((fi, cid), (None, None))
-                    if topic is None:
-                        raise _Truncated(f"message at byte {pos} on unknown channel {cid}")
-                    payload = bytes(buf[body + 22:rec_end]) if with_data else b""
-                    yield BagMessage(topic, self._schemas.get((fi, sid), ""), log_time, payload)
-                elif op == 0x06:  # Chunk
-                    if in_chunk:
-                        raise _Truncated(f"nested chunk at byte {pos}")
-                    _s, _e, usize, crc = struct.unpack_from("<QQQI", buf, body)
-                    comp, p = _string(buf, body + 28)
-                    (csize,) = struct.unpack_from("<Q", buf, p)
-                    if p + 8 + csize > rec_end:
-                        raise _Truncated(f"chunk at byte {pos} overruns its record")
-                    inner = _decompress(bytes(buf[p + 8:p + 8 + csize]), comp, usize)
-                    if comp:
-                        self.compressions.add(comp)
-                    if len(inner) != usize or (crc and zlib.crc32(inner) != crc):
-                        raise _Truncated(f"chunk at byte {pos} fails its size/CRC check")
-                    yield from self._records(fi, inner, 0, len(inner), with_data, True)
-                elif op in (0x0F, 0x02) and not in_chunk:  # DataEnd, Footer: data section over
-                    return
-            except (struct.error, UnicodeDecodeError, ValueError) as exc:
-                raise _Truncated(f"damaged record 0x{op:02x} at byte {pos}: {exc}") from exc
-            pos = rec_end
-        if not in_chunk:
-            raise _Truncated(f"file ends at byte {end} without its summary/footer (truncated)")
-
-
-def _string(buf: bytes, pos: int) -> tuple[str, int]:
-    (n,) = struct.unpack_from("<I", buf, pos)
-    if pos + 4 + n > len(buf):
-        raise ValueError("string overruns the record")
-    return bytes(buf[pos + 4:pos + 4 + n]).decode(), pos + 4 + n
-
-
-def _decompress(data: bytes, compression: str, size: int) -> bytes:
+def _int_or_none(value) -> int | None:
     try:
-        if compression == "":
-            return data
-        if compression == "zstd":
-            if sys.version_info >= (3, 14):
-                from compression import zstd
-            else:
-                from backports import zstd
-            return zstd.decompress(data)
-        if compression == "lz4":
-            from lz4.frame import decompress
-            return decompress(data)
-    except Exception as exc:  # noqa: BLE001 - corrupt compressed data
-        raise ValueError(f"cannot decompress {compression} chunk: {exc}") from exc
-    raise ValueError(f"unsupported chunk compression {compression!r}")
+        return int(value)
+    except (TypeError, ValueError):
+        return None
+
+
+def _yaml_list(text: str) -> list:
+    try:
+        value = yaml.safe_load(text) if text else []
+    except yaml.YAMLError:
+        return []
+    return value if isinstance(value, list) else []
