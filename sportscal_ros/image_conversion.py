@@ -20,6 +20,9 @@ import cv2
 import numpy as np
 from sensor_msgs.msg import CompressedImage, Image
 
+from sportscal_core.detect.base import MAX_SIDE
+from sportscal_ros.image_header import ImageHeaderError, declared_size
+
 __all__ = [
     'ImageConversionError',
     'SUPPORTED_ENCODINGS',
@@ -154,17 +157,31 @@ def array_to_image(arr: np.ndarray, encoding: str, header=None) -> Image:
     return msg
 
 
-def compressed_to_array(msg: CompressedImage) -> np.ndarray:
-    """Decode a sensor_msgs/CompressedImage (JPEG, PNG, ... anything cv2.imdecode reads).
+def compressed_to_array(msg: CompressedImage, max_side: int = MAX_SIDE) -> np.ndarray:
+    """Decode a sensor_msgs/CompressedImage (JPEG or PNG, the formats image_transport sends).
 
     Returns BGR ``H x W x 3`` for colour images (alpha dropped) and ``H x W`` for grayscale
-    ones, ``uint8``. Raises ImageConversionError on empty data, undecodable data, or images
-    that are not 8-bit.
+    ones, ``uint8``. The size the header declares is read first (:mod:`.image_header`): a
+    frame wider or taller than ``max_side`` px (the detector's limit, 8192) is refused before
+    anything is decoded, so a decompression bomb costs microseconds, not gigabytes.
+    Raises ImageConversionError on empty data, another format, a header that cannot be read,
+    a declared size over the limit, undecodable data, or images that are not 8-bit.
     """
     size = len(msg.data)
     if size == 0:
         raise ImageConversionError(
             f"compressed image has no data (format '{msg.format}'){_describe(msg)}")
+    try:
+        width, height = declared_size(msg.data)
+    except ImageHeaderError as exc:
+        raise ImageConversionError(
+            f"cannot decode compressed image of {size} bytes (format '{msg.format}')"
+            f"{_describe(msg)}: {exc}") from None
+    if width > max_side or height > max_side:
+        raise ImageConversionError(
+            f"compressed image too large: its header declares {width}x{height} px, more "
+            f"than {max_side} px a side (format '{msg.format}', {size} bytes){_describe(msg)};"
+            " refused before decoding")
     buf = np.frombuffer(msg.data, dtype=np.uint8)
     img = cv2.imdecode(buf, cv2.IMREAD_UNCHANGED)
     if img is None:

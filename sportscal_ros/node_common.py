@@ -62,6 +62,7 @@ def publish_node_status(node, publisher, level: int, message: str, values: dict)
 
 
 _ERROR_KINDS = (
+    ("too large", "too_large"),
     ("unsupported image encoding", "unsupported_encoding"),
     ("empty image", "empty_image"),
     ("image data has", "short_data"),
