@@ -185,6 +185,8 @@ def load_centers(path: Path) -> list[np.ndarray]:
         c = np.asarray(json.loads(path.read_text())["centers_m"], dtype=np.float64)
     except (OSError, ValueError, KeyError, TypeError) as exc:
         raise ValueError(f"cannot read camera centre file {path}: {exc}") from exc
+    if c.size == 0:  # {"centers_m": []}: no centres stored yet
+        return []
     if c.ndim != 2 or c.shape[1] != 3 or not np.all(np.isfinite(c)):
         raise ValueError(f"camera centre file {path}: centers_m must be a list of 3 finite "
                          f"numbers each")

@@ -106,6 +106,17 @@ def _stream_frames(paths: list[str], edges: bool):
             yield path, (img if img is not None and img.size else None)
 
 
+def _check_videos(paths: list[str]) -> None:
+    """ValueError for a video OpenCV cannot open, before any output file is created."""
+    for path in paths:
+        if Path(path).suffix.lower() in VIDEO_SUFFIXES:
+            cap = cv2.VideoCapture(path)
+            opened = cap.isOpened()
+            cap.release()
+            if not opened:
+                raise ValueError(f"cannot open video: {path}")
+
+
 def _run_sequence(setup: CalibratorSetup, paths: list[str], edges: bool, out) -> None:
     """Track the frames as one stream."""
     cal = setup.loaded()
@@ -131,6 +142,7 @@ def run(args: argparse.Namespace) -> int:
                             None if args.edges else args.detector,
                             fallback=args.fallback, fallback_database=args.fallback_database)
     setup.check()  # fail fast (missing database, unknown feature) before any work
+    _check_videos(paths)
     out = open(args.output, "w") if args.output else sys.stdout
     jobs = [(p, args.edges) for p in paths]
     sequence = args.sequence or any(Path(p).suffix.lower() in VIDEO_SUFFIXES for p in paths)

@@ -21,6 +21,7 @@ from typing import Any
 
 import numpy as np
 
+from ..npz_files import open_npz
 from .base import EdgeFeature, l2_normalise
 from .hog import HogFeature
 from .rendered import embed_rendered
@@ -102,7 +103,7 @@ def load_pca(path: str | Path, base: EdgeFeature | None = None) -> PcaFeature:
     if not path.is_file():
         raise FileNotFoundError(f"PCA projection not found: {path}")
     try:
-        with np.load(path, allow_pickle=False) as z:
+        with open_npz(path, "PCA projection") as z:
             mean, basis, meta = z["mean"], z["basis"], json.loads(str(z["meta"]))
     except (OSError, KeyError, ValueError) as exc:
         raise ValueError(f"{path}: not a sportscal PCA projection file ({exc})") from exc
