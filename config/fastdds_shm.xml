@@ -7,6 +7,15 @@
   1280x720, 30 Hz, best-effort). With a 32 MiB SHM segment (port queue capacity 1024) plus a
   UDPv4 transport for other hosts, and the built-in transports off, 150/150 arrived at ~5 ms.
 
+  Limit: a message larger than the segment usually does not arrive, and the publisher gets
+  no error (seen with 32 MiB: 5120x2880 and 7680x4320 bgr8 frames vanished). The segment is 128 MiB:
+  raw bgr8 frames up to 7680x4320 (99.5 MB) and the detector's mono8 edge images of frames up
+  to 8192x8192 (64 MiB) are carried; a raw bgr8 8192x8192 frame (192 MiB) is not: send it as
+  sensor_msgs/CompressedImage. The segment is a sparse file in /dev/shm: memory is used only
+  by the frames in flight. sportscal_ros.dds_profile.largest_message_bytes() reads the limit
+  from here; the detector counts frames the middleware reports lost (skipped.lost_in_transport)
+  and sportscal-bag play warns about messages over the limit (msg_docs/detector.md).
+
   sportscal_ros.dds_profile.ensure_fastdds_profile() points FASTRTPS_DEFAULT_PROFILES_FILE
   (and FASTDDS_DEFAULT_PROFILES_FILE) at this file before rclpy.init(), unless the user has
   set either variable. To use it for other ROS processes (ros2 bag play, rviz ...):
@@ -19,8 +28,8 @@
       <transport_descriptor>
         <transport_id>sportscal_shm</transport_id>
         <type>SHM</type>
-        <!-- 32 MiB = 33554432 bytes: room for several 1920x1080 bgr8 frames (6.2 MB each) -->
-        <segment_size>33554432</segment_size>
+        <!-- 128 MiB = 134217728 bytes: the largest message carried (see the limit above) -->
+        <segment_size>134217728</segment_size>
         <port_queue_capacity>1024</port_queue_capacity>
       </transport_descriptor>
       <transport_descriptor>

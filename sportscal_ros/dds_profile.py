@@ -12,14 +12,22 @@ before ``rclpy.init()`` (or pass its environment to a child process)::
 There is one copy of the profile: ``config/fastdds_shm.xml`` in the source tree, installed
 by setup.py's data_files as ``<prefix>/share/sportscal_ros/config/fastdds_shm.xml``. This
 module finds it in either place.
+
+Transport limit: a message larger than the profile's shared-memory segment usually does not
+arrive (Fast DDS drops it without an error on the publishing side). :func:`largest_message_bytes` reads the
+limit from the profile in effect (the one place it is stated: 128 MiB, so raw bgr8 frames up to
+7680x4320 and mono8 edge images up to 8192x8192); :func:`transport_loss_callbacks` gives a
+subscription the middleware's message-lost event, so a frame lost that way is counted and
+logged where it was expected.
 """
 
 from __future__ import annotations
 
 import os
 import sys
+import xml.etree.ElementTree as ET
 from pathlib import Path
-from typing import Iterator, MutableMapping
+from typing import Callable, Iterator, MutableMapping
 
 PROFILE_FILENAME = 'fastdds_shm.xml'
 PACKAGE_NAME = 'sportscal_ros'
@@ -29,6 +37,9 @@ PACKAGE_NAME = 'sportscal_ros'
 PROFILE_ENV_VARS = ('FASTRTPS_DEFAULT_PROFILES_FILE', 'FASTDDS_DEFAULT_PROFILES_FILE')
 # Files Fast DDS loads from the working directory when no variable is set.
 CWD_PROFILE_FILES = ('DEFAULT_FASTRTPS_PROFILES.xml', 'DEFAULT_FASTDDS_PROFILES.xml')
+_NS = '{http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles}'
+SEGMENT_MARGIN_BYTES = 64 * 1024
+"""Room a message leaves in the segment for the RTPS headers (measured: ~8 KiB is enough)."""
 
 
 def _candidate_paths() -> Iterator[Path]:
@@ -89,3 +100,30 @@ def ensure_fastdds_profile(environ: MutableMapping[str, str] = os.environ,
     for var in PROFILE_ENV_VARS:
         environ[var] = path
     return path
+
+
+def largest_message_bytes(profile: str | os.PathLike | None) -> int | None:
+    """Largest serialized message (bytes) the profile's shared-memory transport carries: its
+    SHM ``segment_size`` less :data:`SEGMENT_MARGIN_BYTES`. None when the profile is None,
+    unreadable or has no SHM transport with a segment size (the limit is then unknown)."""
+    if profile is None:
+        return None
+    try:
+        root = ET.parse(profile).getroot()
+    except (OSError, ET.ParseError):
+        return None
+    for desc in root.iter(f'{_NS}transport_descriptor'):
+        if (desc.findtext(f'{_NS}type') or '').strip() == 'SHM':
+            size = (desc.findtext(f'{_NS}segment_size') or '').strip()
+            if size.isdigit():
+                return int(size) - SEGMENT_MARGIN_BYTES
+    return None
+
+
+def transport_loss_callbacks(on_lost: Callable[[int], None]):
+    """``event_callbacks`` for ``create_subscription``: ``on_lost(n)`` with the number of
+    messages the middleware reports lost before delivery (too large for the transport, or
+    dropped on the way), as they are reported."""
+    from rclpy.event_handler import SubscriptionEventCallbacks
+    return SubscriptionEventCallbacks(
+        message_lost=lambda info: on_lost(int(info.total_count_change)))

@@ -20,6 +20,7 @@ from sensor_msgs.msg import CompressedImage, Image
 
 from sportscal_core.detect import available_detectors, load_detector
 from sportscal_ros.conversions import copy_header
+from sportscal_ros.dds_profile import transport_loss_callbacks
 from sportscal_ros.image_conversion import (ImageConversionError, array_to_image,
                                             compressed_to_array, image_to_array)
 from sportscal_ros.node_common import (INPUT_QOS, OUTPUT_QOS, FrameStats, StartupError,
@@ -52,11 +53,14 @@ class DetectorNode(Node):
         self.stats = FrameStats()
         self.edges_pub = self.create_publisher(Image, "edges", OUTPUT_QOS)
         self.diag_pub = self.create_publisher(DiagnosticArray, "/diagnostics", OUTPUT_QOS)
+        lost = transport_loss_callbacks(self._on_lost)
         if self.compressed:
             self.sub = self.create_subscription(CompressedImage, "image/compressed",
-                                                self._on_compressed, INPUT_QOS)
+                                                self._on_compressed, INPUT_QOS,
+                                                event_callbacks=lost)
         else:
-            self.sub = self.create_subscription(Image, "image", self._on_image, INPUT_QOS)
+            self.sub = self.create_subscription(Image, "image", self._on_image, INPUT_QOS,
+                                                event_callbacks=lost)
         self.timer = self.create_timer(self.period, self._publish_diagnostics)
         self.get_logger().info(
             f"detector '{self.detector_name}' ready in {time.perf_counter() - t0:.2f} s; "
@@ -69,6 +73,14 @@ class DetectorNode(Node):
 
     def _on_compressed(self, msg: CompressedImage) -> None:
         self._handle(msg, compressed_to_array)
+
+    def _on_lost(self, count: int) -> None:
+        for _ in range(count):
+            self.stats.skipped("lost_in_transport")
+        self.get_logger().warning(
+            f"{count} frame(s) lost by the middleware before they arrived (e.g. larger than "
+            "the transport carries: msg_docs/detector.md, Limits)",
+            throttle_duration_sec=LOG_THROTTLE_S)
 
     def _skip(self, reason: str, text: str) -> None:
         self.stats.skipped(reason)
@@ -102,7 +114,15 @@ class DetectorNode(Node):
         idle = self.stats.last_input is None or time.monotonic() - self.stats.last_input > 5.0
         recent_skip = values["skipped"] > getattr(self, "_skips_reported", 0)
         self._skips_reported = values["skipped"]
-        if idle:
+        quiet = time.monotonic() - (self.stats.last_input or self.stats.started) > 5.0
+        publishers = self.count_publishers(self.sub.topic_name) if quiet else 0
+        if publishers:  # frames too large for the transport vanish without a trace
+            level = DiagnosticStatus.WARN
+            text = (f"no frame arrived for 5 s from {publishers} publisher(s) of "
+                    f"{self.sub.topic_name} (frames larger than the transport carries never "
+                    "arrive: msg_docs/detector.md, Limits)")
+            self.get_logger().warning(text, throttle_duration_sec=LOG_THROTTLE_S)
+        elif idle:
             level, text = DiagnosticStatus.OK, "waiting for images"
         elif recent_skip:
             level, text = DiagnosticStatus.WARN, f"skipping frames ({self.stats.last_skip})"

@@ -74,7 +74,7 @@ def test_profile_content(repo_root):
     shm = [t for t in transports.values() if t.findtext('f:type', namespaces=NS) == 'SHM']
     udp = [t for t in transports.values() if t.findtext('f:type', namespaces=NS) == 'UDPv4']
     assert len(shm) == 1 and len(udp) == 1
-    assert int(shm[0].findtext('f:segment_size', namespaces=NS)) == 32 * 1024 * 1024
+    assert int(shm[0].findtext('f:segment_size', namespaces=NS)) == 128 * 1024 * 1024
     assert int(shm[0].findtext('f:port_queue_capacity', namespaces=NS)) == 1024
     participants = root.findall('.//f:participant', NS)
     defaults = [p for p in participants if p.get('is_default_profile') == 'true']
@@ -165,7 +165,7 @@ def test_large_frames_cross_processes_with_the_profile(ros_env, repo_root):
     sent = json.loads(pub.stdout.strip().splitlines()[-1])
     expected = str(repo_root / 'config' / 'fastdds_shm.xml')
     assert result['profile'] == sent['profile'] == expected
-    # The 32 MiB SHM segment of the profile is mapped (Fast DDS' default is 0.5 MiB).
-    assert max(sent['shm']) >= 32 * 1024 * 1024, sent['shm']
+    # The 128 MiB SHM segment of the profile is mapped (Fast DDS' default is 0.5 MiB).
+    assert max(sent['shm']) >= 128 * 1024 * 1024, sent['shm']
     assert result['received'] == count, result
     assert result['values'] == list(range(count))

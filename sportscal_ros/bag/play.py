@@ -9,7 +9,9 @@ subscriber, ``--min-subscribers N`` until it has N (otherwise the first frames g
 discovery finishes: a recorder that matched first does not mean the node under test has).
 A damaged bag plays everything readable: a corrupt chunk is skipped with a warning that names
 its time range, the chunks after it are played, a bag cut short plays up to the cut; the
-problems are printed again at the end and the exit status is 1.
+problems are printed again at the end and the exit status is 1. A message larger than the
+shared-memory transport carries (``sportscal_ros.dds_profile.largest_message_bytes``) is
+published with a warning and counted in the closing line.
 """
 from __future__ import annotations
 
@@ -57,8 +59,8 @@ def play(bag: str | Path, rate: float = 1.0, loop: bool = False, loops: int = 1,
 
     from rclpy.serialization import deserialize_message
 
-    from sportscal_ros.dds_profile import ensure_fastdds_profile
-    ensure_fastdds_profile()
+    from sportscal_ros.dds_profile import ensure_fastdds_profile, largest_message_bytes
+    limit = largest_message_bytes(ensure_fastdds_profile())
     import rclpy
     from rclpy.node import Node
 
@@ -90,7 +92,7 @@ def play(bag: str | Path, rate: float = 1.0, loop: bool = False, loops: int = 1,
                 log(f"play: fewer than {min_subscribers} subscriber(s) after "
                     f"{wait_subscribers:g} s on {', '.join(lonely)}; playing anyway")
             time.sleep(SETTLE_S)
-        sent, bad = 0, 0
+        sent, bad, oversize = 0, 0, {}
         t_start = time.monotonic()
         passes = 0
         while rclpy.ok():
@@ -114,13 +116,21 @@ def play(bag: str | Path, rate: float = 1.0, loop: bool = False, loops: int = 1,
                     log(f"play: cannot deserialize a {msg.msgtype} on {msg.topic} at "
                         f"{msg.timestamp_ns}: {exc}")
                     continue
+                if limit is not None and len(msg.data) > limit:
+                    if msg.topic not in oversize:
+                        log(f"play: warning: {msg.topic}: a {len(msg.data) / 2**20:.1f} MiB "
+                            f"message, more than the {limit / 2**20:.1f} MiB the shared-memory "
+                            "transport carries: subscribers on this host will not get it "
+                            "(they count it as lost); send frames this large compressed")
+                    oversize[msg.topic] = oversize.get(msg.topic, 0) + 1
                 pubs[msg.topic].publish(ros_msg)
                 sent += 1
             if not (loop or passes < loops):
                 break
         log(f"play: published {sent} messages from {bag} in "
             f"{time.monotonic() - t_start:.1f} s ({passes} pass{'es' if passes > 1 else ''})"
-            + (f", {bad} undecodable" if bad else ""))
+            + (f", {bad} undecodable" if bad else "")
+            + "".join(f", {n} on {t} too large for the transport" for t, n in oversize.items()))
         if reader.problems:
             for problem in reader.problems:
                 log(f"play: error: {problem}")
