@@ -7,7 +7,8 @@ from pathlib import Path
 
 import torch
 
-_UNSAFE_GLOBAL = re.compile(r"(Unsupported global: [^\n]*|Trying to load unsupported GLOBAL [^\n]*)")
+_UNSAFE_GLOBAL = re.compile(r"(Unsupported global: [^\n]*"
+                            r"|Trying to load unsupported GLOBAL [^\n]*)")
 
 
 def load_torch_dict(path: Path, fmt: str, what: str) -> dict:

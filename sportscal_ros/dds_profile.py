@@ -14,10 +14,10 @@ by setup.py's data_files as ``<prefix>/share/sportscal_ros/config/fastdds_shm.xm
 module finds it in either place.
 
 Transport limit: a message larger than the profile's shared-memory segment usually does not
-arrive (Fast DDS drops it without an error on the publishing side). :func:`largest_message_bytes` reads the
-limit from the profile in effect (the one place it is stated: 128 MiB, so raw bgr8 frames up to
-7680x4320 and mono8 edge images up to 8192x8192); :func:`transport_loss_callbacks` gives a
-subscription the middleware's message-lost event, so a frame lost that way is counted and
+arrive (Fast DDS drops it without an error on the publishing side). :func:`largest_message_bytes`
+reads the limit from the profile in effect (the one place it is stated: 128 MiB, so raw bgr8
+frames up to 7680x4320 and mono8 edge images up to 8192x8192); :func:`transport_loss_callbacks`
+gives a subscription the middleware's message-lost event, so a frame lost that way is counted and
 logged where it was expected.
 """
 

@@ -92,7 +92,8 @@ def format_info(info: dict) -> str:
         f"duration:     {info['duration_s']:.3f} s",
     ]
     if info["messages"]:
-        lines += [f"start:        {when(info['start_ns'])}", f"end:          {when(info['end_ns'])}"]
+        lines += [f"start:        {when(info['start_ns'])}",
+                  f"end:          {when(info['end_ns'])}"]
     lines.append(f"messages:     {info['messages']}")
     lines.append("topics:")
     width = max([len(t["name"]) for t in info["topics"]] + [5])
