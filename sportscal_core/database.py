@@ -37,6 +37,7 @@ import numpy as np
 from .camera import CameraBatch
 from .features import EdgeFeature, load_feature
 from .features.rendered import embed_rendered
+from .npz_files import open_npz
 from .fields import load_template
 from .prior import DEFAULT_PRIOR, VenuePrior, load_prior
 
@@ -167,7 +168,7 @@ class FeatureDatabase:
         if not path.is_file():
             raise FileNotFoundError(f"feature database not found: {path}")
         try:
-            with np.load(path, allow_pickle=False) as z:
+            with open_npz(path) as z:
                 missing = {"features", "cameras", "meta"} - set(z.files)
                 if missing:
                     raise ValueError(f"missing arrays {sorted(missing)}")

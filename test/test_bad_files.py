@@ -51,12 +51,14 @@ def test_the_cli_refuses_a_code_carrying_feature_file_in_one_line(tmp_path):
     assert len(lines) == 1 and str(path) in lines[0] and "weights_only" not in lines[0], lines
 
 
-def test_random_bytes_npz_is_not_called_pickled(tmp_path):
+@pytest.mark.parametrize("kind", ["projection", "database"])
+def test_random_bytes_npz_is_not_called_pickled(tmp_path, kind):
+    from sportscal_core.database import FeatureDatabase
     from sportscal_core.features import load_feature
-    path = tmp_path / "proj.npz"
+    path = tmp_path / f"{kind}.npz"
     path.write_bytes(np.random.default_rng(1).bytes(3000))
     with pytest.raises(ValueError) as err:
-        load_feature(path)
+        load_feature(path) if kind == "projection" else FeatureDatabase.load(path)
     text = str(err.value)
     assert str(path) in text and "not an .npz file" in text and "pickle" not in text, text
 

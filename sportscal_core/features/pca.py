@@ -103,7 +103,7 @@ def load_pca(path: str | Path, base: EdgeFeature | None = None) -> PcaFeature:
     if not path.is_file():
         raise FileNotFoundError(f"PCA projection not found: {path}")
     try:
-        with open_npz(path, "PCA projection") as z:
+        with open_npz(path) as z:
             mean, basis, meta = z["mean"], z["basis"], json.loads(str(z["meta"]))
     except (OSError, KeyError, ValueError) as exc:
         raise ValueError(f"{path}: not a sportscal PCA projection file ({exc})") from exc
