@@ -180,6 +180,7 @@ class McapFile:
             yield from self._scan(on_damage)
 
     def _indexed(self, on_damage) -> Iterator[McapMessage]:
+        """Chunk by chunk through the summary's chunk indexes."""
         crcs = []
         for index in sorted(self.summary.chunk_indexes,
                             key=lambda c: (c.message_start_time, c.chunk_start_offset)):
@@ -198,6 +199,7 @@ class McapFile:
         self.chunk_crcs = all(crcs) if crcs else None
 
     def _indexed_chunk(self, index: ChunkIndex) -> Chunk:
+        """The chunk record at ``index``'s offset, checked against the index."""
         if index.chunk_length > MAX_CHUNK_BYTES or \
                 index.chunk_start_offset + index.chunk_length > self.size:
             raise ValueError(f"chunk index points outside the file ({index.chunk_length} "
@@ -238,6 +240,7 @@ class McapFile:
         return out
 
     def _scan(self, on_damage) -> Iterator[McapMessage]:
+        """Record by record from the start, to the data section's end or where the file ends."""
         pos = MAGIC_SIZE
         crcs = []
         while True:
@@ -264,7 +267,10 @@ class McapFile:
             pos = body_at + length
         self.chunk_crcs = all(crcs) if crcs else None
 
-    def _scanned_record(self, opcode, body: bytes, pos: int, on_damage, crcs):
+    def _scanned_record(self, opcode: int, body: bytes, pos: int, on_damage,
+                        crcs: list[bool]) -> Iterator[McapMessage]:
+        """The messages of one record met by the scan (a chunk, or a message, schema or
+        channel outside chunks); a record that fails is reported and yields nothing."""
         stream = ReadDataStream(io.BytesIO(body))
         start = end = None
         try:
@@ -280,9 +286,12 @@ class McapFile:
             elif opcode == Opcode.MESSAGE:
                 msg = Message.read(stream, len(body))
                 yield from self._chunk_messages([msg], msg.log_time, msg.log_time)
+            elif opcode == Opcode.SCHEMA:
+                schema = Schema.read(stream)
+                self.schemas.setdefault(schema.id, schema)
             else:
-                record = (Schema if opcode == Opcode.SCHEMA else Channel).read(stream)
-                self._chunk_messages([record], 0, 0)
+                channel = Channel.read(stream)
+                self.channels.setdefault(channel.id, channel)
         except Exception as exc:  # noqa: BLE001 - a damaged record: skip it
             on_damage(ChunkDamage(self.path, pos, start, end, _describe(exc)))
 
