@@ -11,14 +11,30 @@
   <maintainer email="sportscal@example.com">sportscal maintainers</maintainer>
   <license>Apache-2.0</license>
 
+  <!-- ROS packages the nodes, bag tools and launch file import. -->
   <exec_depend>rclpy</exec_depend>
+  <exec_depend>rcl_interfaces</exec_depend>
+  <exec_depend>builtin_interfaces</exec_depend>
   <exec_depend>sensor_msgs</exec_depend>
   <exec_depend>geometry_msgs</exec_depend>
   <exec_depend>std_msgs</exec_depend>
   <exec_depend>diagnostic_msgs</exec_depend>
+  <exec_depend>launch</exec_depend>
+  <exec_depend>launch_ros</exec_depend>
+  <exec_depend>ament_index_python</exec_depend>
+
+  <!-- Third-party Python packages with a rosdep key. -->
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-opencv</exec_depend>
-  <exec_depend>python3-numba</exec_depend>
+  <exec_depend>python3-yaml</exec_depend>
+  <exec_depend>python3-tqdm</exec_depend>
+
+  <!-- No rosdep key (or none at a version that works here) for these: after `rosdep install`,
+       run `pip install -r requirements.txt`, which pins them. test/test_packaging.py reads the
+       "pip:" lines below and checks them against the imports and requirements.txt.
+       pip: torch (torch==2.13.0, the CPU build; an open `torch` pulls a multi-GB CUDA build)
+       pip: numba (compiles the refinement's inner loop)
+       pip: rosbags (rosbag2 bags and message types; brings lz4 and backports.zstd) -->
 
   <test_depend>python3-pytest</test_depend>
 

@@ -1,7 +1,8 @@
 # Parameters of the sportscal nodes (msg_docs/detector.md, msg_docs/calibrator.md).
 #   detector   --ros-args --params-file config/sportscal.yaml
 #   calibrator --ros-args --params-file config/sportscal.yaml -p database:=/path/db.npz
-#   sportscal-bringup --params-file config/sportscal.yaml -p compressed:=true
+#   sportscal-bringup --params-file config/sportscal.yaml -p compressed:=false
+#   ros2 launch sportscal_ros sportscal.launch.py params_file:=config/sportscal.yaml
 #
 # One wildcard section (any node name, any namespace, e.g. /camera/calibrator): each node
 # takes the parameters it declares and ignores the others. Keeping them all under /** is what
@@ -12,8 +13,10 @@
     # ---- both nodes
     # true: the detector subscribes image/compressed (sensor_msgs/CompressedImage) and the
     # calibrator reads image/compressed for its overlay; false: image (sensor_msgs/Image).
+    # `ros2 launch` and sportscal-bringup override it with their `compressed` argument
+    # (default true, as the bundled bags' /camera/image/compressed).
     compressed: false
-    # Period of /diagnostics (s), 0.1..60.
+    # Period of /diagnostics (s), 0.1..60; a value set at run time takes effect at once.
     diagnostics_period_s: 1.0
 
     # ---- detector

@@ -1,12 +1,14 @@
 """Launch the sportscal detector and calibrator nodes with one parameter file.
 
     ros2 launch sportscal_ros sportscal.launch.py
-    ros2 launch sportscal_ros sportscal.launch.py namespace:=camera compressed:=true \
+    ros2 launch sportscal_ros sportscal.launch.py namespace:=cam2 compressed:=false \
         database:=/path/to/db.npz params_file:=/path/to/sportscal.yaml
 
-Topics are relative, so with ``namespace:=camera`` the detector reads ``/camera/image`` (or
-``/camera/image/compressed``) and the calibrator publishes ``/camera/camera_pose`` ...
-(msg_docs/detector.md, msg_docs/calibrator.md). Both nodes get the same parameter file; the
+The defaults (``namespace:=camera compressed:=true``) match the bundled bags and
+``sportscal-bag from-video``: the detector reads ``/camera/image/compressed``, so playing
+``bags/soccer_synthetic`` needs no arguments. Topics are relative: with ``namespace:=cam2
+compressed:=false`` the detector reads ``/cam2/image`` and the calibrator publishes
+``/cam2/camera_pose`` ... (msg_docs/detector.md, msg_docs/calibrator.md). Both nodes get the same parameter file; the
 launch arguments below override its values. Other ROS tools exchanging multi-MB images with
 the nodes should use the same Fast DDS profile (config/fastdds_shm.xml, set here for the nodes).
 """
@@ -30,10 +32,12 @@ def generate_launch_description():
     args = [
         DeclareLaunchArgument('params_file', default_value=default_params,
                               description='parameter YAML of both nodes'),
-        DeclareLaunchArgument('namespace', default_value='',
-                              description='namespace of both nodes (one per camera)'),
-        DeclareLaunchArgument('compressed', default_value='false',
-                              description='subscribe image/compressed instead of image'),
+        DeclareLaunchArgument('namespace', default_value='camera',
+                              description='namespace of both nodes (one per camera; the '
+                                          'bundled bags: camera)'),
+        DeclareLaunchArgument('compressed', default_value='true',
+                              description='true: subscribe image/compressed (the bundled '
+                                          'bags), false: image'),
         DeclareLaunchArgument('database', default_value='',
                               description='feature-pose database (.npz); empty: the default'),
         DeclareLaunchArgument('use_sportscal_dds_profile', default_value='true',

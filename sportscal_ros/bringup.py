@@ -2,11 +2,15 @@
 
 For people without ``ros2 launch`` (see launch/sportscal.launch.py for those with it)::
 
-    sportscal-bringup [--params-file FILE] [--namespace NS] [--ros-args ...]
+    sportscal-bringup [--params-file FILE | --no-params-file] [--namespace NS]
+                      [--compressed true|false] [-p NAME:=VALUE]... [-r FROM:=TO]...
+                      [--ros-args ...]
 
-Both nodes get the same parameter file (default: the installed or source-tree
-``config/sportscal.yaml``) and the same extra ``--ros-args`` (``-p compressed:=true``,
-``-p database:=DB``, remappings ...). SIGINT and SIGTERM are forwarded to both; when one node
+The defaults are the launch file's: namespace ``camera``, ``compressed: true``, so the nodes
+read ``/camera/image/compressed``, the topic of the bundled bags and of ``sportscal-bag
+from-video``. Both nodes get the same parameter file (default: the installed or source-tree
+``config/sportscal.yaml``) and the same ``-p`` / ``-r`` / ``--ros-args`` arguments (after the
+file's values, so they override them). SIGINT and SIGTERM are forwarded to both; when one node
 exits on its own with a non-zero status (e.g. it cannot load its database) the other is
 stopped and ``sportscal-bringup`` exits with that status. Exit status 0 after a clean stop.
 """
@@ -23,6 +27,8 @@ from pathlib import Path
 
 NODES = ("detector", "calibrator")
 STOP_TIMEOUT_S = 10.0
+DEFAULT_NAMESPACE = "camera"
+"""The namespace of the bundled bags' camera topics (``/camera/image/compressed``)."""
 
 
 def default_params_file() -> Path | None:
@@ -140,23 +146,47 @@ def run(commands: dict[str, list[str]], env: dict | None = None) -> int:
             signal.signal(s, h)
 
 
+def _assignment(text: str) -> str:
+    """argparse type of ``-p`` / ``-r``: ``NAME:=VALUE``."""
+    name, sep, _ = text.partition(":=")
+    if not sep or not name:
+        raise argparse.ArgumentTypeError(f"expected NAME:=VALUE, got {text!r}")
+    return text
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The command line of ``sportscal-bringup`` (arguments before ``--ros-args``)."""
+    parser = argparse.ArgumentParser(
+        prog="sportscal-bringup",
+        description="Start the sportscal detector and calibrator nodes (two processes) with one "
+                    "parameter file. -p, -r and the arguments after --ros-args go to both nodes.")
+    files = parser.add_mutually_exclusive_group()
+    files.add_argument("--params-file", default=None,
+                       help="ROS parameter YAML for both nodes (default: config/sportscal.yaml)")
+    files.add_argument("--no-params-file", action="store_true",
+                       help="start the nodes with their built-in defaults")
+    parser.add_argument("--namespace", default=DEFAULT_NAMESPACE,
+                        help="namespace of both nodes (default camera: topics /camera/image/"
+                             "compressed ...; '' or / for none)")
+    parser.add_argument("--compressed", choices=("true", "false"), default="true",
+                        help="true (default): read image/compressed (sensor_msgs/CompressedImage"
+                             "); false: image (sensor_msgs/Image)")
+    parser.add_argument("-p", "--param", dest="params", action="append", default=[],
+                        type=_assignment, metavar="NAME:=VALUE",
+                        help="a parameter of both nodes (repeatable), e.g. -p database:=db.npz")
+    parser.add_argument("-r", "--remap", dest="remaps", action="append", default=[],
+                        type=_assignment, metavar="FROM:=TO",
+                        help="a remapping of both nodes (repeatable)")
+    return parser
+
+
 def main(argv: list[str] | None = None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
     ros_args: list[str] = []
     if "--ros-args" in argv:
         i = argv.index("--ros-args")
         argv, ros_args = argv[:i], argv[i:]
-    parser = argparse.ArgumentParser(
-        prog="sportscal-bringup",
-        description="Start the sportscal detector and calibrator nodes (two processes) with one "
-                    "parameter file. Arguments after --ros-args go to both nodes.")
-    parser.add_argument("--params-file", default=None,
-                        help="ROS parameter YAML for both nodes (default: config/sportscal.yaml)")
-    parser.add_argument("--no-params-file", action="store_true",
-                        help="start the nodes with their built-in defaults")
-    parser.add_argument("--namespace", default=None,
-                        help="namespace of both nodes (e.g. camera: topics /camera/image ...)")
-    args = parser.parse_args(argv)
+    args = build_parser().parse_args(argv)
     params = None
     if not args.no_params_file:
         params = args.params_file or default_params_file()
@@ -167,10 +197,14 @@ def main(argv: list[str] | None = None) -> int:
         if not Path(params).is_file():
             print(f"sportscal-bringup: error: no such parameter file: {params}", file=sys.stderr)
             return 2
+    extra = ["-p", f"compressed:={args.compressed}"]
+    for flag, values in (("-p", args.params), ("-r", args.remaps)):
+        for value in values:
+            extra += [flag, value]
     from sportscal_ros.dds_profile import ensure_fastdds_profile
     env = dict(os.environ)
     ensure_fastdds_profile(env)
-    return run(build_commands(params, args.namespace, ros_args), env)
+    return run(build_commands(params, args.namespace.strip("/") or None, extra + ros_args), env)
 
 
 if __name__ == "__main__":

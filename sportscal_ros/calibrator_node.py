@@ -31,7 +31,6 @@ import cv2
 import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from geometry_msgs.msg import PoseStamped
-from rcl_interfaces.msg import SetParametersResult
 from rclpy.node import Node
 from sensor_msgs.msg import CameraInfo, CompressedImage, Image, JointState
 from std_msgs.msg import Float64MultiArray
@@ -46,8 +45,8 @@ from sportscal_ros.conversions import (camera_info_msg, copy_header, diagnostic_
 from sportscal_ros.image_conversion import (ImageConversionError, array_to_image,
                                             compressed_to_array, image_to_array)
 from sportscal_ros.node_common import (INPUT_QOS, OUTPUT_QOS, FrameStats, StartupError,
-                                       classify_image_error, declare, publish_node_status,
-                                       run_node)
+                                       classify_image_error, declare, diagnostics_timer,
+                                       publish_node_status, run_node)
 
 LOG_THROTTLE_S = 5.0
 OVERLAY_CACHE = 32
@@ -99,8 +98,7 @@ class CalibratorNode(Node):
         self.compressed = declare(self, "compressed", False,
                                   "for the overlay: subscribe image/compressed instead of image",
                                   read_only=True)
-        self.period = declare(self, "diagnostics_period_s", 1.0,
-                              "period of /diagnostics messages (s)", low=0.1, high=60.0)
+        self.timer = diagnostics_timer(self, self._publish_diagnostics)  # runs once spinning
 
         setup = CalibratorSetup(sport=self.sport, prior=self.prior or None,
                                 database=self.database or None, feature=self.feature or None,
@@ -142,9 +140,8 @@ class CalibratorNode(Node):
         self.diag_pub = self.create_publisher(DiagnosticArray, "/diagnostics", OUTPUT_QOS)
         self.image_sub = None
         self.sub = self.create_subscription(Image, "edges", self._on_edges, INPUT_QOS)
-        self.timer = self.create_timer(self.period, self._publish_diagnostics)
         self.overlay_timer = self.create_timer(0.5, self._update_image_subscription)
-        self.add_on_set_parameters_callback(self._on_parameters)
+        self.add_post_set_parameters_callback(self._apply_parameters)
         fb = self.calibrator.fallback
         self.db_info = (f"{self.database or 'default'} ({len(db)} poses, feature "
                         f"{db.feature_info.get('name', db.feature_info.get('kind', '?'))})"
@@ -157,7 +154,9 @@ class CalibratorNode(Node):
             f"input {self.sub.topic_name}")
 
     # ------------------------------------------------------------------ parameters
-    def _on_parameters(self, params) -> SetParametersResult:
+    def _apply_parameters(self, params) -> None:
+        """Accepted run-time values of ``confidence_threshold`` and ``top_k`` (ranges and
+        read-only parameters are checked by rclpy before)."""
         config = self.calibrator.config
         for p in params:
             if p.name == "confidence_threshold":
@@ -167,7 +166,6 @@ class CalibratorNode(Node):
         self.calibrator.config = config
         if self.calibrator.fallback is not None:
             self.calibrator.fallback.config = config
-        return SetParametersResult(successful=True)
 
     # ------------------------------------------------------------------ overlay input
     def _update_image_subscription(self) -> None:

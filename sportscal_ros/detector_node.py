@@ -23,8 +23,8 @@ from sportscal_ros.conversions import copy_header
 from sportscal_ros.image_conversion import (ImageConversionError, array_to_image,
                                             compressed_to_array, image_to_array)
 from sportscal_ros.node_common import (INPUT_QOS, OUTPUT_QOS, FrameStats, StartupError,
-                                       classify_image_error, declare, publish_node_status,
-                                       run_node)
+                                       classify_image_error, declare, diagnostics_timer,
+                                       publish_node_status, run_node)
 
 LOG_THROTTLE_S = 5.0
 
@@ -43,8 +43,7 @@ class DetectorNode(Node):
             self, "compressed", False,
             "subscribe image/compressed (sensor_msgs/CompressedImage) instead of image",
             read_only=True)
-        self.period = declare(self, "diagnostics_period_s", 1.0,
-                              "period of /diagnostics messages (s)", low=0.1, high=60.0)
+        self.timer = diagnostics_timer(self, self._publish_diagnostics)  # runs once spinning
         try:
             self.detector = load_detector(self.detector_name)
         except (ValueError, TypeError, OSError, RuntimeError) as exc:
@@ -57,7 +56,6 @@ class DetectorNode(Node):
                                                 self._on_compressed, INPUT_QOS)
         else:
             self.sub = self.create_subscription(Image, "image", self._on_image, INPUT_QOS)
-        self.timer = self.create_timer(self.period, self._publish_diagnostics)
         self.get_logger().info(
             f"detector '{self.detector_name}' ready in {time.perf_counter() - t0:.2f} s; "
             f"input {self.sub.topic_name} ({'CompressedImage' if self.compressed else 'Image'})"

@@ -3,6 +3,7 @@
 non-zero exit when start-up fails)."""
 from __future__ import annotations
 
+import signal
 import sys
 import time
 from collections import Counter, deque
@@ -11,7 +12,7 @@ from collections.abc import Callable, Sequence
 import numpy as np
 
 __all__ = ["INPUT_QOS", "OUTPUT_QOS", "StartupError", "FrameStats", "declare", "run_node",
-           "classify_image_error", "publish_node_status"]
+           "classify_image_error", "publish_node_status", "diagnostics_timer"]
 
 
 class StartupError(RuntimeError):
@@ -36,7 +37,8 @@ INPUT_QOS, OUTPUT_QOS = _qos()
 def declare(node, name: str, default, description: str, *, low=None, high=None, step=None,
             read_only: bool = False, constraints: str = ""):
     """Declare a parameter with a description (and a FloatingPointRange / IntegerRange when
-    ``low``/``high`` are given); returns its value."""
+    ``low``/``high`` are given); returns its value. A start-up value (``-p``, parameter file)
+    of the wrong type or out of range raises :class:`StartupError`."""
     from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
     desc = ParameterDescriptor(name=name, description=description, read_only=read_only,
                                additional_constraints=constraints)
@@ -50,7 +52,39 @@ def declare(node, name: str, default, description: str, *, low=None, high=None, 
             desc.floating_point_range = [FloatingPointRange(from_value=float(low),
                                                             to_value=float(high),
                                                             step=float(step or 0.0))]
-    return node.declare_parameter(name, default, desc).value
+    from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValueException
+    try:
+        return node.declare_parameter(name, default, desc).value
+    except InvalidParameterTypeException as exc:
+        raise StartupError(f"parameter {name}: expected {_TYPE_WORDS[type(default)]} "
+                           f"({_one_line(exc).removesuffix(': ' + name)})") from None
+    except InvalidParameterValueException as exc:
+        raise StartupError(f"parameter {name}: {_one_line(exc).removesuffix(': ' + name)}") \
+            from None
+
+
+_TYPE_WORDS = {bool: "true or false", int: "an integer", float: "a number with a decimal point "
+               "(e.g. 1.0, not 1)", str: "a string"}
+
+
+DIAGNOSTICS_PERIOD = "diagnostics_period_s"
+
+
+def diagnostics_timer(node, callback: Callable[[], None]):
+    """Declare ``diagnostics_period_s`` and return the timer calling ``callback`` at it; a
+    value set while the node runs (``ros2 param set``) reschedules the timer at once."""
+    period = declare(node, DIAGNOSTICS_PERIOD, 1.0, "period of /diagnostics messages (s); a new "
+                     "value takes effect at once", low=0.1, high=60.0)
+    timer = node.create_timer(period, callback)
+
+    def reschedule(params) -> None:
+        for p in params:
+            if p.name == DIAGNOSTICS_PERIOD:
+                timer.timer_period_ns = int(round(float(p.value) * 1e9))
+                timer.reset()
+
+    node.add_post_set_parameters_callback(reschedule)
+    return timer
 
 
 def publish_node_status(node, publisher, level: int, message: str, values: dict) -> None:
@@ -160,29 +194,59 @@ class FrameStats:
         return out
 
 
+class _StopOnSignal:
+    """Python SIGINT/SIGTERM handler: the first signal raises KeyboardInterrupt in the main
+    thread, later ones are ignored (shutdown is already under way).
+
+    Installed before ``rclpy.init``, so rclpy's own handler chains to it. rclpy's handler alone
+    wakes the executor *before* it shuts the context down, so the executor can see a valid
+    context and wait again; with nothing else to wake it (``use_sim_time`` true and no
+    ``/clock``: no timer fires) the signal was lost. The KeyboardInterrupt raised here, as
+    soon as the executor's wait returns, does not depend on that race. Ignoring later signals
+    keeps a second Ctrl-C (the terminal's and ``ros2 launch``'s, both sent on one keypress)
+    from interrupting the cleanup with a traceback."""
+
+    def __init__(self):
+        self.received: int | None = None
+
+    def __call__(self, signum, _frame) -> None:
+        if self.received is None:
+            self.received = signum
+            raise KeyboardInterrupt
+
+
+def _one_line(exc: BaseException) -> str:
+    return " ".join(str(exc).split())
+
+
 def run_node(make_node: Callable, args: Sequence[str] | None = None) -> int:
     """Create a node and spin it until SIGINT/SIGTERM; returns the exit status.
 
-    Calls ``ensure_fastdds_profile()`` before ``rclpy.init``. A :class:`StartupError` raised by
-    ``make_node`` is logged and exits 1 (the node never runs half-configured).
+    Calls ``ensure_fastdds_profile()`` before ``rclpy.init``. Bad ROS arguments and a
+    :class:`StartupError` raised by ``make_node`` (bad parameter value, missing database ...)
+    print one ``cannot start:`` line and exit 1 (the node never runs half-configured). A
+    SIGINT or SIGTERM exits 0, however many arrive (see :class:`_StopOnSignal`); the shutdown
+    summary goes to stderr, not to ``/rosout``, whose publisher dies with the context.
     """
     from sportscal_ros.dds_profile import ensure_fastdds_profile
     ensure_fastdds_profile()
     import rclpy
     from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 
+    stop = _StopOnSignal()
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(sig, stop)
     argv = list(sys.argv if args is None else args)
-    rclpy.init(args=argv)
+    try:
+        rclpy.init(args=argv)
+    except Exception as exc:  # noqa: BLE001 - rcl refused the arguments (RCLError ...)
+        return _cannot_start(f"invalid ROS arguments: {_one_line(exc)}")
     node = None
-    status = 0
     try:
         try:
             node = make_node()
         except StartupError as exc:
-            import rclpy.logging
-            rclpy.logging.get_logger("sportscal").fatal(f"cannot start: {exc}")
-            print(f"sportscal: error: cannot start: {exc}", file=sys.stderr, flush=True)
-            return 1
+            return _cannot_start(str(exc))
         # single-threaded on purpose: rclpy's MultiThreadedExecutor delivered 39 of 250
         # 0.9 MB images at 25 Hz to a depth-1 best-effort subscription (the single-threaded
         # one: 250 of 250)
@@ -194,20 +258,28 @@ def run_node(make_node: Callable, args: Sequence[str] | None = None) -> int:
     except Exception:
         # a SIGINT/SIGTERM that shuts the context down while spin() sets up its next wait
         # makes rclpy raise RCLError ("context is not valid"): that is a clean shutdown too
-        if rclpy.ok():
+        if stop.received is None and rclpy.ok():
             raise
     finally:
-        if node is not None:
-            try:
-                summary = node.close()
-                if summary:
-                    if rclpy.ok():
-                        node.get_logger().info(f"shutting down: {summary}")
-                    else:  # SIGINT/SIGTERM already shut the context down: no rosout
-                        print(f"[{node.get_fully_qualified_name()}] shutting down: {summary}",
-                              file=sys.stderr, flush=True)
-            except Exception:  # noqa: BLE001 - never hide the exit status behind a cleanup error
-                pass
-            node.destroy_node()
+        _close(node)
         rclpy.try_shutdown()
-    return status
+    return 0
+
+
+def _cannot_start(text: str) -> int:
+    print(f"sportscal: error: cannot start: {text}", file=sys.stderr, flush=True)
+    return 1
+
+
+def _close(node) -> None:
+    """Destroy the node, then print its one-line summary (``close()``) to stderr."""
+    if node is None:
+        return
+    name = node.get_fully_qualified_name()
+    try:
+        summary = node.close()
+    except Exception as exc:  # noqa: BLE001 - never hide the exit status behind a cleanup error
+        summary = f"(no summary: {exc!r})"
+    node.destroy_node()
+    if summary:
+        print(f"[{name}] shutting down: {summary}", file=sys.stderr, flush=True)

@@ -18,7 +18,19 @@ import pytest
 
 PKG = 'sportscal_ros'
 REQUIRED_EXEC_DEPENDS = {'rclpy', 'sensor_msgs', 'geometry_msgs', 'std_msgs', 'diagnostic_msgs',
-                         'python3-numpy', 'python3-opencv'}
+                         'python3-numpy', 'python3-opencv', 'launch', 'launch_ros',
+                         'ament_index_python', 'python3-yaml'}
+# Imported module -> package.xml dependency: a rosdep key, or 'pip:<name>' for the packages
+# package.xml lists as pip-only. ROS packages (rclpy, *_msgs ...) are their own key.
+MODULE_KEYS = {
+    'numpy': 'python3-numpy', 'cv2': 'python3-opencv', 'yaml': 'python3-yaml',
+    'tqdm': 'python3-tqdm', 'pytest': 'python3-pytest',
+    'torch': 'pip:torch', 'numba': 'pip:numba', 'mcap': 'pip:mcap', 'rosbags': 'pip:rosbags',
+    # rosbags' own dependencies (its zstd and lz4 chunk codecs)
+    'backports': 'pip:rosbags', 'lz4': 'pip:rosbags',
+}
+NEWER_STDLIB = {'compression'}  # Python 3.14's stdlib (compression.zstd), guarded by version
+CODE = ('sportscal_core', 'sportscal_ros', 'launch')
 # What setup.py needs to build; copied so the build never writes into the working tree.
 SOURCES = ['setup.py', 'setup.cfg', 'package.xml', 'resource', 'config', 'launch',
            'sportscal_core', 'sportscal_ros']
@@ -128,6 +140,66 @@ def test_package_xml(repo_root):
     exec_depends |= {e.text for e in root.findall('depend')}
     missing = REQUIRED_EXEC_DEPENDS - exec_depends
     assert not missing, f'package.xml lacks exec_depend on {sorted(missing)}'
+
+
+def _imported_modules(folder: Path) -> dict[str, set[str]]:
+    """Top-level third-party modules imported by the .py files under ``folder`` -> files."""
+    import ast
+
+    found: dict[str, set[str]] = {}
+    for path in sorted(folder.rglob('*.py')):
+        for node in ast.walk(ast.parse(path.read_text(), str(path))):
+            if isinstance(node, ast.Import):
+                names = [a.name for a in node.names]
+            elif isinstance(node, ast.ImportFrom) and node.level == 0 and node.module:
+                names = [node.module]
+            else:
+                continue
+            for name in names:
+                top = name.split('.')[0]
+                local = (folder / f'{top}.py').is_file()  # e.g. test/ros_helpers.py
+                if top not in sys.stdlib_module_names and top not in NEWER_STDLIB and not local \
+                        and top not in ('sportscal_core', 'sportscal_ros'):
+                    found.setdefault(top, set()).add(str(path.relative_to(folder.parent)))
+    return found
+
+
+def _is_ros_package(module: str) -> bool:
+    return module in ('rclpy', 'launch', 'launch_ros', 'ament_index_python') \
+        or module.endswith(('_msgs', '_interfaces'))
+
+
+def _declared_dependencies(repo_root: Path) -> tuple[set[str], set[str]]:
+    """(exec_depend keys plus 'pip:<name>' of package.xml's pip lines, test_depend keys)."""
+    parser = ET.XMLParser(target=ET.TreeBuilder(insert_comments=True))
+    root = ET.parse(repo_root / 'package.xml', parser).getroot()
+    run = {e.text for e in root.findall('exec_depend')} | {e.text for e in root.findall('depend')}
+    for comment in root.iter(ET.Comment):
+        run |= {f'pip:{m}' for m in re.findall(r'^\s*pip: ([\w.-]+)', comment.text, re.M)}
+    return run, {e.text for e in root.findall('test_depend')}
+
+
+def test_every_import_is_declared_in_package_xml(repo_root):
+    """Each third-party module the package (and its tests) imports has its package.xml entry,
+    each pip-only one is pinned in requirements.txt, and package.xml lists nothing unused."""
+    run, test = _declared_dependencies(repo_root)
+    used_run, used_test, problems = set(), set(), []
+    for folders, declared, used in ((CODE, run, used_run), (('test',), run | test, used_test)):
+        for folder in folders:
+            for module, files in sorted(_imported_modules(repo_root / folder).items()):
+                key = module if _is_ros_package(module) else MODULE_KEYS.get(module)
+                if key is None:
+                    problems.append(f'{module} ({sorted(files)[0]}): no package.xml key known; '
+                                    f'add it to package.xml and MODULE_KEYS')
+                elif key not in declared:
+                    problems.append(f'{module} ({sorted(files)[0]}): package.xml lacks {key}')
+                used.add(key)
+    assert not problems, '\n'.join(problems)
+    assert run - used_run == set(), f'package.xml exec_depends nothing imports: {run - used_run}'
+    assert test - used_test == set(), f'unused test_depends: {test - used_test}'
+    pins = (repo_root / 'requirements.txt').read_text()
+    for key in sorted(k for k in run if k.startswith('pip:')):
+        assert re.search(rf'^{re.escape(key[4:])}==', pins, re.M), f'{key} not pinned'
 
 
 def test_setup_cfg_sends_scripts_to_lib(repo_root):
