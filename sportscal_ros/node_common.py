@@ -54,17 +54,56 @@ def declare(node, name: str, default, description: str, *, low=None, high=None, 
                                                             step=float(step or 0.0))]
     from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValueException
     try:
-        return node.declare_parameter(name, default, desc).value
+        value = node.declare_parameter(name, default, desc).value
     except InvalidParameterTypeException as exc:
         raise StartupError(f"parameter {name}: expected {_TYPE_WORDS[type(default)]} "
                            f"({_one_line(exc).removesuffix(': ' + name)})") from None
     except InvalidParameterValueException as exc:
         raise StartupError(f"parameter {name}: {_one_line(exc).removesuffix(': ' + name)}") \
             from None
+    _check_override_taken(node, name, value)
+    return value
 
 
 _TYPE_WORDS = {bool: "true or false", int: "an integer", float: "a number with a decimal point "
                "(e.g. 1.0, not 1)", str: "a string"}
+
+
+_COMMAND_LINE_PARAMS: list[tuple[str, str, str]] = []
+"""``-p [node:]name:=value`` of the running node's command line as (node, name, value text),
+set by :func:`run_node`; :func:`declare` checks that each was taken."""
+
+
+def _command_line_params(argv: Sequence[str]) -> list[tuple[str, str, str]]:
+    out, ros, args = [], False, list(argv)
+    for i, arg in enumerate(args):
+        if arg == "--ros-args":
+            ros = True
+        elif arg == "--":
+            ros = False
+        elif ros and arg in ("-p", "--param") and i + 1 < len(args):
+            target, sep, text = args[i + 1].partition(":=")
+            if sep:
+                owner, _, name = target.rpartition(":")
+                out.append((owner, name, text))
+    return out
+
+
+def _check_override_taken(node, name: str, value) -> None:
+    """A ``-p`` value of another type than the parameter's: rcl drops it silently when a
+    parameter file also sets the parameter (``-p top_k:=abc`` beside ``--params-file`` left
+    top_k at the file's 16; without a file rclpy raises, handled in :func:`declare`)."""
+    import yaml
+    for owner, key, text in _COMMAND_LINE_PARAMS:
+        if key != name or owner not in ("", node.get_name()):
+            continue
+        try:
+            given = yaml.safe_load(text)
+        except yaml.YAMLError:
+            given = text
+        if type(given) is not type(value):
+            raise StartupError(f"parameter {name}: {text!r} is not "
+                               f"{_TYPE_WORDS[type(value)]}")
 
 
 DIAGNOSTICS_PERIOD = "diagnostics_period_s"
@@ -196,23 +235,29 @@ class FrameStats:
 
 class _StopOnSignal:
     """Python SIGINT/SIGTERM handler: the first signal raises KeyboardInterrupt in the main
-    thread, later ones are ignored (shutdown is already under way).
+    thread and makes the process ignore both signals from then on.
 
     Installed before ``rclpy.init``, so rclpy's own handler chains to it. rclpy's handler alone
     wakes the executor *before* it shuts the context down, so the executor can see a valid
     context and wait again; with nothing else to wake it (``use_sim_time`` true and no
     ``/clock``: no timer fires) the signal was lost. The KeyboardInterrupt raised here, as
     soon as the executor's wait returns, does not depend on that race. Ignoring later signals
-    keeps a second Ctrl-C (the terminal's and ``ros2 launch``'s, both sent on one keypress)
-    from interrupting the cleanup with a traceback."""
+    (``SIG_IGN``, which Python keeps through interpreter shutdown, where it resets handlers
+    of its own to the default) keeps a second Ctrl-C (the terminal's and ``ros2 launch``'s,
+    both sent on one keypress) from interrupting the cleanup with a traceback or exit -2."""
 
     def __init__(self):
         self.received: int | None = None
 
+    def install(self) -> None:
+        for sig in (signal.SIGINT, signal.SIGTERM):
+            signal.signal(sig, self)
+
     def __call__(self, signum, _frame) -> None:
-        if self.received is None:
-            self.received = signum
-            raise KeyboardInterrupt
+        self.received = signum
+        for sig in (signal.SIGINT, signal.SIGTERM):
+            signal.signal(sig, signal.SIG_IGN)
+        raise KeyboardInterrupt
 
 
 def _one_line(exc: BaseException) -> str:
@@ -234,9 +279,9 @@ def run_node(make_node: Callable, args: Sequence[str] | None = None) -> int:
     from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 
     stop = _StopOnSignal()
-    for sig in (signal.SIGINT, signal.SIGTERM):
-        signal.signal(sig, stop)
+    stop.install()
     argv = list(sys.argv if args is None else args)
+    _COMMAND_LINE_PARAMS[:] = _command_line_params(argv)
     try:
         rclpy.init(args=argv)
     except Exception as exc:  # noqa: BLE001 - rcl refused the arguments (RCLError ...)

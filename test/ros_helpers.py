@@ -147,3 +147,20 @@ class RosProbe:
 def values_of(diag_array_msg) -> dict:
     """{status name: {key: value}} of a DiagnosticArray."""
     return {s.name: {kv.key: kv.value for kv in s.values} for s in diag_array_msg.status}
+
+
+def set_parameters(probe: RosProbe, node: str, values: dict, timeout: float = 20.0) -> list:
+    """Set parameters of a running node over its ``set_parameters`` service, as
+    ``ros2 param set`` does; returns the SetParametersResult of each (in order)."""
+    from rcl_interfaces.srv import SetParameters
+    from rclpy.parameter import Parameter
+    client = probe.node.create_client(SetParameters, f"{node}/set_parameters")
+    try:
+        assert client.wait_for_service(timeout_sec=timeout), f"no {node}/set_parameters"
+        request = SetParameters.Request(parameters=[Parameter(k, value=v).to_parameter_msg()
+                                                    for k, v in values.items()])
+        future = client.call_async(request)
+        assert probe.wait_for(future.done, timeout), f"{node}/set_parameters did not answer"
+        return list(future.result().results)
+    finally:
+        probe.node.destroy_client(client)

@@ -9,8 +9,8 @@ import time
 import numpy as np
 import pytest
 
-from ros_helpers import (PARAMS, REPO, Proc, RosProbe, build_hog_db, console, start_node,
-                         values_of)
+from ros_helpers import (PARAMS, REPO, Proc, RosProbe, build_hog_db, console, set_parameters,
+                         start_node, values_of)
 
 SOCCER_BAG = REPO / "bags" / "soccer_synthetic"
 
@@ -236,6 +236,79 @@ def test_parameters_declared_with_descriptions_and_ranges(hog_db):
         rclpy.try_shutdown(context=ctx)
 
 
+def _wait_output(proc, text: str, timeout: float) -> bool:
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline and proc.alive():
+        if text in proc.output():
+            return True
+        time.sleep(0.1)
+    return text in proc.output()
+
+
+def test_diagnostics_period_set_at_run_time_takes_effect(ros_env, tmp_path):
+    from diagnostic_msgs.msg import DiagnosticArray
+    det = start_node("detector", ros_env, tmp_path)
+    probe = RosProbe(ros_env)
+    try:
+        diags = probe.collect(DiagnosticArray, "/diagnostics")
+        assert probe.wait_for(lambda: len(diags) >= 3, 60, (det,)), det.output()
+        before = np.diff([t for t, _ in diags[-2:]])
+        results = set_parameters(probe, "/detector", {"diagnostics_period_s": 0.2})
+        assert results[0].successful, results[0].reason
+        n = len(diags)
+        assert probe.wait_for(lambda: len(diags) >= n + 8, 10, (det,)), det.output()
+        after = np.diff([t for t, _ in diags[n + 2:]])
+    finally:
+        probe.close()
+        rc = det.stop()
+    assert rc == 0, det.output()
+    assert before[0] > 0.7, before
+    assert np.median(after) < 0.4, after
+
+
+@pytest.mark.parametrize("signals", [("SIGINT", "SIGINT", "SIGINT"), ("SIGTERM", "SIGINT")])
+def test_shutdown_after_parameter_changes_is_clean(ros_env, tmp_path, hog_db, signals):
+    """Ctrl-C under ros2 launch: the terminal's SIGINT and launch's arrive together, more may
+    follow while the node cleans up. After run-time parameter changes (use_sim_time too: no
+    /clock, so no timer ever fires again) the node still exits 0 at once, without a traceback
+    or a rosout error from a dead context."""
+    cal = start_node("calibrator", ros_env, tmp_path, "-p", f"database:={hog_db}")
+    probe = RosProbe(ros_env)
+    try:
+        assert _wait_output(cal, "calibrator ready in", 90), cal.output()
+        for values in ({"confidence_threshold": 0.6}, {"top_k": 8}, {"use_sim_time": True},
+                       {"diagnostics_period_s": 0.5}):
+            result = set_parameters(probe, "/calibrator", values)[0]
+            assert result.successful, (values, result.reason)
+    finally:
+        probe.close()
+    t0 = time.monotonic()
+    for name in signals:
+        if cal.alive():
+            cal.p.send_signal(getattr(signal, name))
+        time.sleep(0.05)
+    rc = cal.stop(timeout=20)
+    out = cal.output()
+    assert rc == 0, out
+    assert time.monotonic() - t0 < 15, out
+    assert "Traceback" not in out and "KeyboardInterrupt" not in out, out
+    assert "context is invalid" not in out, out
+    assert "shutting down: received 0" in out, out
+
+
+@pytest.mark.parametrize("arg, params, words", [
+    ("confidence_threshold:=5.0", True, "out of range"),
+    ("top_k:=abc", False, "expected an integer"),
+    ("top_k:=abc", True, "'abc' is not an integer"),  # rcl drops it beside the file's top_k
+    ("diagnostics_period_s:=2", False, "decimal point")])
+def test_bad_start_up_parameter_is_one_line(ros_env, tmp_path, arg, params, words):
+    p = start_node("calibrator", ros_env, tmp_path, "-p", arg, params=params)
+    rc = p.wait(180)  # imports torch first: ~3 s, far longer on a loaded machine
+    lines = p.output().strip().splitlines()
+    assert rc == 1, lines
+    assert len(lines) == 1 and "cannot start: parameter " in lines[0] and words in lines[0], lines
+
+
 # --------------------------------------------------------------------------- start-up failures
 
 
@@ -258,8 +331,8 @@ def test_bringup_runs_both_and_stops_cleanly(ros_env, tmp_path, hog_db):
     probe = RosProbe(ros_env)
     try:
         assert probe.wait_for(lambda: probe.node.count_subscribers("/cam/edges") >= 1
-                              and probe.node.count_subscribers("/cam/image") >= 1, 60, (good,)),\
-            good.output()
+                              and probe.node.count_subscribers("/cam/image/compressed") >= 1,
+                              60, (good,)), good.output()
     finally:
         probe.close()
         rc = good.stop(signal.SIGTERM, timeout=20)
