@@ -209,7 +209,12 @@ class Calibrator:
         if self.detector is None:
             raise ValueError("this calibrator has no marking detector: give edge images")
         detection = self.detector.detect(image)
-        est = self.calibrate(detection.edges)
-        timing = {"detect": detection.timing_ms.get("total", 0.0), **est.timing_ms}
-        timing["total"] = timing["detect"] + est.timing_ms.get("total", 0.0)
-        return replace(est, timing_ms=timing)
+        return with_detect_time(self.calibrate(detection.edges), detection)
+
+
+def with_detect_time(estimate: CameraEstimate, detection) -> CameraEstimate:
+    """``estimate`` with the marking detector's time (ms) as ``timing_ms["detect"]``, included
+    in ``timing_ms["total"]``."""
+    timing = {"detect": detection.timing_ms.get("total", 0.0), **estimate.timing_ms}
+    timing["total"] = timing["detect"] + estimate.timing_ms.get("total", 0.0)
+    return replace(estimate, timing_ms=timing)

@@ -141,3 +141,32 @@ def test_cut_to_a_nearby_camera_keeps_its_own_centre(calibrator):
     est = tracker.update(edges_of(operator_camera(20)))
     assert est.state == RELOCALISING and est.ok
     np.testing.assert_allclose(est.camera.center, tracker.centers[0])
+
+
+def test_calibrate_sequence_of_rgb_frames_times_the_detector(calibrator, tmp_path):
+    """``--sequence`` on RGB frames: ``timing_ms`` has ``detect`` and ``total`` includes it."""
+    import json
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    import cv2
+    db_path = tmp_path / "db.npz"
+    calibrator.database.save(db_path)
+    for i in range(3):
+        frame = np.zeros((SIZE[1], SIZE[0], 3), np.uint8)
+        frame[:] = (40, 140, 50)  # grass green (BGR)
+        frame[edges_of(operator_camera(i)) > 0] = (255, 255, 255)
+        cv2.imwrite(str(tmp_path / f"f{i:02d}.png"), frame)
+    out = subprocess.run([sys.executable, "-m", "sportscal_core.cli", "calibrate", str(tmp_path),
+                          "--sequence", "--database", str(db_path)],
+                         cwd=Path(__file__).resolve().parents[1], capture_output=True, text=True,
+                         timeout=300)
+    assert out.returncode == 0, out.stderr
+    rows = [json.loads(line) for line in out.stdout.splitlines()]
+    assert len(rows) == 3
+    for r in rows:
+        timing = r["timing_ms"]
+        assert timing["detect"] > 0
+        rest = sum(v for k, v in timing.items() if k not in ("detect", "total"))
+        assert timing["total"] >= timing["detect"] + 0.9 * rest

@@ -14,6 +14,7 @@ import cv2
 from ..calibrator_setup import CalibratorSetup, add_fallback_arguments
 from ..features import FEATURE_NAMES
 from ..fields import available_sports
+from ..pipeline import with_detect_time
 from ..results import estimate_to_json
 from ..track import Tracker
 
@@ -115,8 +116,12 @@ def _run_sequence(setup: CalibratorSetup, paths: list[str], edges: bool, out) ->
             r = {"image": name, "ok": False, "sport": cal.sport, "reason": "cannot read image"}
         else:
             try:
-                e = img if edges else cal.detector.detect(img).edges
-                r = estimate_to_json(name, cal.sport, tracker.update(e))
+                if edges:
+                    est = tracker.update(img)
+                else:
+                    detection = cal.detector.detect(img)
+                    est = with_detect_time(tracker.update(detection.edges), detection)
+                r = estimate_to_json(name, cal.sport, est)
             except ValueError as exc:
                 r = {"image": name, "ok": False, "sport": cal.sport, "reason": str(exc)}
         out.write(json.dumps(r) + "\n")
