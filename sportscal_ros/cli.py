@@ -6,6 +6,8 @@
     sportscal-bag info DIR [--check] [--json]
     sportscal-bag from-video MATCH.mp4 -o DIR [--fps F] [--compressed | --raw] [--frame-id camera]
     sportscal-bag make-bundled [--out bags] [--force]
+    sportscal-bag record-match -o DIR [--namespace /camera] [--image-topic T] [--overlay]
+    sportscal-bag review DIR [-o OUT] [--image-topic T] [--sport S] [--full-size]
 
 Bad input (missing files, damaged bags, unknown topics) is reported in one line with exit
 status 2 (1 for a damaged bag that was read up to the damage), never a traceback.
@@ -81,6 +83,34 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--force", action="store_true", help="replace existing bags")
     p.add_argument("--only", choices=("soccer", "volleyball"), default=None)
     p.set_defaults(module="make_bundled")
+
+    p = sub.add_parser("record-match", help="record a match: camera input + every node output",
+                       description="Record the camera topic and the nodes' outputs (pose, "
+                                   "camera_info, ptz, homography, calibration_status, "
+                                   "/diagnostics) into one bag until Ctrl-C or --duration.")
+    p.add_argument("-o", "--output", required=True, help="new bag folder")
+    p.add_argument("--namespace", default="/camera", help="the nodes' namespace")
+    p.add_argument("--image-topic", default=None, metavar="TOPIC[:TYPE]",
+                   help="camera topic (default <namespace>/image/compressed)")
+    p.add_argument("--overlay", action="store_true",
+                   help="also record the calibrator's overlay image (it draws it only then)")
+    p.add_argument("--edges", action="store_true", help="also record the detector's edges")
+    p.add_argument("--duration", type=float, default=None, help="stop after this many seconds")
+    p.add_argument("--no-compress", action="store_true", help="no zstd chunk compression")
+    p.set_defaults(module="record_match")
+
+    p = sub.add_parser("review", help="draw and score a recorded match, without the nodes",
+                       description="From a bag recorded with record-match: frames.csv, "
+                                   "summary.json, overlay.mp4, contact_sheet.jpg, ptz.png.")
+    p.add_argument("bag", help="bag folder (or .mcap file)")
+    p.add_argument("-o", "--output", default=None,
+                   help="result folder (default: results/review_<bag name>)")
+    p.add_argument("--image-topic", default=None,
+                   help="camera topic (default: the bag's one Image/CompressedImage topic)")
+    p.add_argument("--sport", default=None, help="sport (default: the recorded calibrator's)")
+    p.add_argument("--full-size", action="store_true",
+                   help="draw the video at the frames' size (default: half, faster)")
+    p.set_defaults(module="review")
     return parser
 
 
@@ -89,7 +119,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     import importlib
 
     from sportscal_ros.bag.store import BagError
-    module = importlib.import_module(f"sportscal_ros.bag.{args.module}")
+    package = "sportscal_ros.review.command" if args.module == "review" else \
+        f"sportscal_ros.bag.{args.module}"
+    module = importlib.import_module(package)
     try:
         return int(module.main_args(args) or 0)
     except (BagError, ValueError, OSError) as exc:
