@@ -37,6 +37,7 @@ CONSOLE_SCRIPTS = [
     'sportscal-bringup = sportscal_ros.bringup:main',
     'sportscal-bag = sportscal_ros.cli:main',
     'sportscal-main-job = sportscal_ros.main_job:main',
+    'sportscal-live-source = sportscal_ros.live_source:main',
     # Every entry here automatically gets a lib/sportscal_ros/<name> shim in wheels.
 ]
 

@@ -172,7 +172,7 @@ def test_pip_install_layout(pip_prefix):
 
 
 ROS_EXECUTABLES = ('detector', 'calibrator', 'sportscal-bringup', 'sportscal-bag',
-                   'sportscal-main-job')
+                   'sportscal-main-job', 'sportscal-live-source')
 
 
 def _check_ros_files(prefix: Path):
