@@ -2,7 +2,9 @@
 # The main job: set up the venv (scripts/setup_env.sh), then run `sportscal-main-job`:
 # the bundled soccer bag (bags/soccer_synthetic) played through the detector and calibrator
 # ROS nodes (two processes), their outputs collected and scored against the bag's ground
-# truth into results/main_job/ (frames.csv, summary.json, overlay_strip.jpg), with a summary.
+# truth into results/main_job/ (frames.csv, summary.json, overlay_strip.jpg, and the review
+# drawn from the recorded outputs: overlay.mp4, contact_sheet.jpg, ptz.png), with a summary.
+# `--bag ANY_BAG` runs any bag with a camera topic (msg_docs/match_day.md).
 #
 # Database: $SPORTSCAL_DATABASE if set, else the calibrator's default one, built once into
 # ~/.cache/sportscal (or $SPORTSCAL_CACHE) on the first run (minutes). Extra arguments go to
