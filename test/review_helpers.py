@@ -14,9 +14,10 @@ def frame_fate(i: int) -> str:
 
 
 def write_output_bag(path: Path, frames: int, latency_s: float = 0.04,
-                     ground_truth: bool = False) -> list[int]:
+                     ground_truth: bool = False, passes: int = 1) -> list[int]:
     """Write the bag; returns the frame stamps (ns). Frame ``i`` is handled as
-    :func:`frame_fate` says, its outputs arriving ``latency_s`` after it."""
+    :func:`frame_fate` says, its outputs arriving ``latency_s`` after it. ``passes`` > 1
+    repeats the frames that often, each pass later by its length (a long match)."""
     from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
     from geometry_msgs.msg import PoseStamped
     from rclpy.serialization import deserialize_message
@@ -38,18 +39,22 @@ def write_output_bag(path: Path, frames: int, latency_s: float = 0.04,
                 msg = deserialize_message(m.data, CameraInfo)
                 infos[stamp_ns(msg.header)] = msg
     stamps = []
+    span = images[-1][0] - images[0][0] + (images[1][0] - images[0][0] if frames > 1 else 0)
     with BagWriter(path) as writer:
-        for i, (t, img) in enumerate(images):
-            stamp = stamp_ns(img.header)
+        for i, (t0, img0) in enumerate(images * passes):
+            shift = (i // len(images)) * span
+            t, orig = t0 + shift, stamp_ns(img0.header)
+            stamp = orig + shift
+            img, pose, info = (_restamp(m, stamp) for m in (img0, poses[orig], infos[orig]))
             stamps.append(stamp)
             writer.write_msg(IMAGE, t, img)
             if ground_truth:
-                writer.write_msg("/ground_truth/camera_pose", t, poses[stamp])
-                writer.write_msg("/ground_truth/camera_info", t, infos[stamp])
+                writer.write_msg("/ground_truth/camera_pose", t, pose)
+                writer.write_msg("/ground_truth/camera_info", t, info)
             fate = frame_fate(i)
             if fate == "dropped":
                 continue
-            cam = camera_from_msgs(poses[stamp], infos[stamp])
+            cam = camera_from_msgs(pose, info)
             ok = fate == "trusted"
             values = {"ok": ok, "reason": "" if ok else "low confidence",
                       "confidence": 0.8 if ok else 0.3, "state": "tracking",
@@ -63,10 +68,21 @@ def write_output_bag(path: Path, frames: int, latency_s: float = 0.04,
             writer.write_msg("/camera/calibration_status", t_out,
                              diagnostic_array([status], header=img.header))
             if ok:
-                writer.write_msg("/camera/camera_pose", t_out + 1000, poses[stamp])
-                writer.write_msg("/camera/camera_info", t_out + 2000, infos[stamp])
+                writer.write_msg("/camera/camera_pose", t_out + 1000, pose)
+                writer.write_msg("/camera/camera_info", t_out + 2000, info)
         diag = make_status("sportscal: /camera/calibrator", "/camera/calibrator",
                            DiagnosticStatus.OK, "calibrated", {"sport": "soccer"})
-        writer.write_msg("/diagnostics", images[-1][0] + 10**8,
+        writer.write_msg("/diagnostics", t + 10**8,
                          DiagnosticArray(status=[diag]))
     return stamps
+
+
+
+def _restamp(msg, stamp: int):
+    """A copy of a message with a header, stamped ``stamp`` (ns)."""
+    import copy
+
+    from builtin_interfaces.msg import Time
+    out = copy.deepcopy(msg)
+    out.header.stamp = Time(sec=stamp // 1_000_000_000, nanosec=stamp % 1_000_000_000)
+    return out

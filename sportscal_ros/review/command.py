@@ -12,7 +12,7 @@ import time
 from collections.abc import Callable
 from pathlib import Path
 
-from .input_bag import ImageTopic, bag_image_topic, frame_messages, frame_stamps, ground_truth
+from .input_bag import ImageTopic, bag_image_topic, frame_messages, ground_truth
 from .output_bag import recording_from_bag
 from .report import print_summary, write_tables
 from .scoring import FrameOutcome, score
@@ -44,8 +44,8 @@ def review(bag: str | Path, out: str | Path, image_topic: str | None = None,
     bag, out = Path(bag), Path(out)
     t0 = time.perf_counter()
     topic = bag_image_topic(bag, image_topic)
-    stamps = frame_stamps(bag, topic)
     rec = recording_from_bag(bag, topic.name)
+    stamps = [stamp for _, stamp in rec.images]  # every camera frame of the bag, in order
     sport = sport or recorded_sport(rec.diagnostics) or "soccer"
     template = load_template(sport)
     truth = ground_truth(bag)
