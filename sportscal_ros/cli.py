@@ -19,6 +19,13 @@ import sys
 from collections.abc import Sequence
 
 
+def _recording_options(p: argparse.ArgumentParser) -> None:
+    """Options of every recording command: output folder, duration, compression."""
+    p.add_argument("-o", "--output", required=True, help="new bag folder")
+    p.add_argument("--duration", type=float, default=None, help="stop after this many seconds")
+    p.add_argument("--no-compress", action="store_true", help="no zstd chunk compression")
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="sportscal-bag",
@@ -30,10 +37,8 @@ def build_parser() -> argparse.ArgumentParser:
                                    "--duration or --max-messages; the bag is closed properly "
                                    "on SIGINT/SIGTERM.")
     p.add_argument("topics", nargs="+", metavar="TOPIC")
-    p.add_argument("-o", "--output", required=True, help="new bag folder")
-    p.add_argument("--duration", type=float, default=None, help="stop after this many seconds")
+    _recording_options(p)
     p.add_argument("--max-messages", type=int, default=None, help="stop after N messages")
-    p.add_argument("--no-compress", action="store_true", help="no zstd chunk compression")
     p.set_defaults(module="record")
 
     p = sub.add_parser("play", help="republish a bag with its original timing",
@@ -88,15 +93,13 @@ def build_parser() -> argparse.ArgumentParser:
                        description="Record the camera topic and the nodes' outputs (pose, "
                                    "camera_info, ptz, homography, calibration_status, "
                                    "/diagnostics) into one bag until Ctrl-C or --duration.")
-    p.add_argument("-o", "--output", required=True, help="new bag folder")
+    _recording_options(p)
     p.add_argument("--namespace", default="/camera", help="the nodes' namespace")
     p.add_argument("--image-topic", default=None, metavar="TOPIC[:TYPE]",
                    help="camera topic (default <namespace>/image/compressed)")
     p.add_argument("--overlay", action="store_true",
                    help="also record the calibrator's overlay image (it draws it only then)")
     p.add_argument("--edges", action="store_true", help="also record the detector's edges")
-    p.add_argument("--duration", type=float, default=None, help="stop after this many seconds")
-    p.add_argument("--no-compress", action="store_true", help="no zstd chunk compression")
     p.set_defaults(module="record_match")
 
     p = sub.add_parser("review", help="draw and score a recorded match, without the nodes",
