@@ -60,6 +60,7 @@ def summary_lines(s: dict) -> list[str]:
     lines.append(f"per frame: detector (image -> edges) p50 {_fmt(det['p50'], '.0f', ' ms')}, "
                  f"p95 {_fmt(det['p95'], '.0f', ' ms')}; calibrator p50 "
                  f"{_fmt(cal['p50'], '.0f', ' ms')}, p95 {_fmt(cal['p95'], '.0f', ' ms')}")
+    lines += _node_lines(s.get("node_diagnostics", {}))
     for name, m in s.get("rss_mb", {}).items():
         growth = f", growth after the first pass {m['growth_after_first_pass']:+.1f} MB" \
             if s.get("passes", 1) > 1 else ""
@@ -68,6 +69,23 @@ def summary_lines(s: dict) -> list[str]:
                      f"samples)")
     for err in s.get("errors", []):
         lines.append(f"error while receiving: {err}")
+    return lines
+
+
+def _node_lines(diagnostics: dict[str, dict[str, str]]) -> list[str]:
+    """The nodes' own counters and latency (their last ``/diagnostics``)."""
+    lines = []
+    for name, v in sorted(diagnostics.items()):
+        if not name.startswith("sportscal: "):
+            continue
+        skips = {k.removeprefix("skipped."): n for k, n in v.items()
+                 if k.startswith("skipped.")}
+        out = f", published {v['published']}" if "published" in v else ""
+        lines.append(f"{name.removeprefix('sportscal: ')}: received {v.get('received', '?')}"
+                     f"{out}, skipped {v.get('skipped', '?')}"
+                     + (f" ({_counts(skips)})" if skips else "")
+                     + f"; own latency p50 {v.get('latency_ms_p50', '?')} ms, p95 "
+                     f"{v.get('latency_ms_p95', '?')} ms (last 10 s)")
     return lines
 
 
