@@ -10,8 +10,8 @@
    ``overlay.mp4``, ``contact_sheet.jpg``, ``ptz.png`` (and ``overlay_strip.jpg``, estimate
    red / truth green, when the bag has ground truth) in ``--output``, and the summary printed.
 
-``--bench`` writes the figures only (``bench.json``); ``--loop N`` plays the bag N times and
-samples the nodes' resident memory (memory-growth check). Exit status 1 when a step fails, a
+``--bench`` writes the figures only (``bench.json``); ``--loop N`` plays the bag N times
+(memory-growth check: every resident-memory sample of the nodes in ``rss.csv``). Exit status 1 when a step fails, a
 node dies, the collector hit errors or no frame was calibrated.
 """
 from __future__ import annotations
@@ -95,6 +95,8 @@ def run_nodes(args, setup: JobSetup, bag: Path, topic: ImageTopic, span_s: float
         if code != 0:
             log(f"error: {name} exited with status {code} after SIGINT:\n{nodes.tail(name)}")
             status = 1
+    if loops > 1:
+        nodes.write_rss(out / "rss.csv")
     # memory growth: from the end of the first pass (warm-up: models, caches, DDS buffers)
     warm = (t_play or nodes.t0) - nodes.t0 + span_s / args.rate + 2.0
     return rec, nodes.memory(warm), status

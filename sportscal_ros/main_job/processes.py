@@ -103,6 +103,11 @@ class Nodes:
         self._stop.set()
         return {name: stop_process(p) for name, p in self.procs.items()}
 
+    def write_rss(self, path: Path) -> None:
+        """Every RSS sample as CSV: node, t_s (since start), rss_mb."""
+        path.write_text("node,t_s,rss_mb\n" + "".join(
+            f"{n},{t:.1f},{v:.1f}\n" for n, samples in self.rss.items() for t, v in samples))
+
     def memory(self, warm_after_s: float) -> dict:
         """Per node: RSS at start, end, max, after ``warm_after_s`` (the first pass) and the
         growth since then (MB)."""
