@@ -3,7 +3,6 @@ overlay video, recorded output bag), that bag reviewed without the nodes, from-v
 and size, and the live publisher."""
 import json
 import subprocess
-import sys
 from pathlib import Path
 
 import cv2

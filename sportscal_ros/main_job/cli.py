@@ -11,8 +11,8 @@
    red / truth green, when the bag has ground truth) in ``--output``, and the summary printed.
 
 ``--bench`` writes the figures only (``bench.json``); ``--loop N`` plays the bag N times
-(memory-growth check: every resident-memory sample of the nodes in ``rss.csv``). Exit status 1 when a step fails, a
-node dies, the collector hit errors or no frame was calibrated.
+(memory-growth check: every resident-memory sample of the nodes in ``rss.csv``). Exit status
+1 when a step fails, a node dies, the collector hit errors or no frame was calibrated.
 """
 from __future__ import annotations
 

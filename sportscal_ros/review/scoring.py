@@ -19,7 +19,8 @@ from .input_bag import Truth
 from .recording import PoseRecord, Recording, StatusRecord
 
 LOST_AT_CALIBRATOR = "not processed: dropped at the calibrator input (newer edge image, or lost)"
-LOST_AT_DETECTOR = "not processed: no edge image (detector busy with an earlier frame, lost, or skipped)"
+LOST_AT_DETECTOR = ("not processed: no edge image (detector busy with an earlier frame, lost, "
+                    "or skipped)")
 LOST_BEFORE_NODES = "not processed: never arrived (no image, no edge image)"
 NO_STATUS = "not processed: no status (edges not recorded: detector or calibrator)"
 NOT_RECORDED = "not processed: frame not in the recording"
