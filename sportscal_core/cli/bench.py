@@ -3,10 +3,10 @@ from __future__ import annotations
 
 import argparse
 
-from ..bench import detect, footage, render, synthetic, timing, video, worldcup
+from ..bench import detect, footage, noise_bench, render, synthetic, timing, video, worldcup
 
 BENCHES = {"render": render, "synthetic": synthetic, "worldcup": worldcup, "timing": timing,
-           "video": video, "detect": detect, "footage": footage}
+           "video": video, "detect": detect, "footage": footage, "noise": noise_bench}
 """Benchmark modules by name; each has ``add_arguments(parser)``, ``run(args)`` and a docstring."""
 
 
