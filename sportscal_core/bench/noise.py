@@ -232,18 +232,18 @@ def _draw_component(img: np.ndarray, centre: tuple[float, float], length: float,
     and area (length x thickness), white on ``img``."""
     a = math.radians(angle_deg)
     if length / max(thick, 1e-6) >= STROKE_ELONGATION:
-        t = max(1, int(round(thick)))
-        half = 0.5 * max(length - t, 1.0)
-        d = np.array([math.cos(a), math.sin(a)]) * half
-        p0 = np.round((np.asarray(centre) - d) * 8).astype(int)
-        p1 = np.round((np.asarray(centre) + d) * 8).astype(int)
-        cv2.line(img, tuple(p0.tolist()), tuple(p1.tolist()), 255, t, cv2.LINE_8, shift=3)
+        # a filled rotated rectangle; the inclusive fill adds about 1 px to either size
+        d = np.array([math.cos(a), math.sin(a)]) * 0.5 * max(length - 1.0, 1.0)
+        n = np.array([-math.sin(a), math.cos(a)]) * 0.5 * max(thick - 1.0, 0.0)
+        c = np.asarray(centre)
+        corners = np.array([c - d - n, c + d - n, c + d + n, c - d + n])
+        cv2.fillPoly(img, [np.round(corners * 8).astype(np.int32)], 255, cv2.LINE_8, shift=3)
         return
     semi_major = length / math.sqrt(3.0)            # variance a^2/4 = length^2/12
-    semi_minor = max(0.5, length * thick / (math.pi * semi_major))
-    cv2.ellipse(img, (int(round(centre[0])), int(round(centre[1]))),
-                (max(1, int(round(semi_major))), max(1, int(round(semi_minor)))),
-                angle_deg, 0.0, 360.0, 255, -1, cv2.LINE_8)
+    semi_minor = length * thick / (math.pi * semi_major)
+    axes = (int(round(8 * max(semi_major - 0.5, 0.5))), int(round(8 * max(semi_minor - 0.5, 0.5))))
+    cv2.ellipse(img, (int(round(8 * centre[0])), int(round(8 * centre[1]))), axes, angle_deg,
+                0.0, 360.0, 255, -1, cv2.LINE_8, shift=3)
 
 
 def noise_model(level: str) -> EdgeNoiseModel:

@@ -59,8 +59,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def labelled_frames(worldcup: Path) -> list:
-    """(name, BGR image, H_field_to_image) of the dev stills with labels and the WorldCup
-    frames. Held-out stills (``Source.frame_split``) are skipped before they are read."""
+    """(name, index in its source, BGR image, H_field_to_image) of the dev stills with labels
+    and the WorldCup frames. Held-out stills (``Source.frame_split``) are skipped unread."""
     source = {s.id: s for s in load_manifest()}[SOURCE]
     folder = footage_dir() / source.id
     out = []
@@ -69,17 +69,18 @@ def labelled_frames(worldcup: Path) -> list:
             continue
         for fr in read_frames(path, labels_dir=folder / "labels"):
             if fr.truth is not None:
-                out.append((f"{source.id}/{fr.name}", fr.image, fr.truth))
+                out.append((f"{source.id}/{fr.name}", i, fr.image, fr.truth))
     truth = load_worldcup_homographies(worldcup / "train_val_homographies.json")
     for k in WORLDCUP_FRAMES:
         for fr in read_frames(worldcup / "images" / f"train_val_{k}.jpg"):
-            out.append((f"worldcup2014/train_val_{k}.jpg", fr.image, truth[k]))
+            out.append((f"worldcup2014/train_val_{k}.jpg", k, fr.image, truth[k]))
     return out
 
 
-def _commit() -> str:
-    res = subprocess.run(["git", "rev-parse", "HEAD"], cwd=Path(__file__).parent,
-                         capture_output=True, text=True, check=False)
+def _commit(*paths: str) -> str:
+    """The last commit that changed ``paths`` (repository-relative), or HEAD without paths."""
+    res = subprocess.run(["git", "log", "-1", "--format=%H", "--", *paths],
+                         cwd=Path(__file__).parents[2], capture_output=True, text=True, check=False)
     return res.stdout.strip() or "unknown"
 
 
@@ -91,13 +92,14 @@ def measure(detectors: list[str], worldcup: Path) -> dict:
     template = load_template("soccer")
     frames = labelled_frames(worldcup)
     doc = {"command": "sportscal bench noise --measure", "code_commit": _commit(),
-           "frames": [{"name": n, "size": [int(im.shape[1]), int(im.shape[0])],
+           "detector_commit": _commit("sportscal_core/detect", "sportscal_core/models"),
+           "frames": [{"name": n, "index": i, "size": [int(im.shape[1]), int(im.shape[0])],
                        "h_field_to_image": np.round(h / h[2, 2], 9).tolist()}
-                      for n, im, h in frames],
+                      for n, i, im, h in frames],
            "detectors": {}}
     for name in detectors:
         det = load_detector(name)
-        stats = [measure_edges(det.detect(im).edges, h, template) for _, im, h in frames]
+        stats = [measure_edges(det.detect(im).edges, h, template) for _, _, im, h in frames]
         doc["detectors"][name] = summarise(stats)
     return doc
 
@@ -130,7 +132,8 @@ def run(args: argparse.Namespace) -> int:
         print(f"wrote {path} ({len(doc['frames'])} frames)")
     doc = json.loads(path.read_text(encoding="utf-8"))
     print(f"measured: {len(doc['frames'])} labelled frames (dev stills of {SOURCE} and "
-          f"WorldCup {', '.join(map(str, WORLDCUP_FRAMES))}), code {doc['code_commit'][:10]}; "
+          f"WorldCup {', '.join(map(str, WORLDCUP_FRAMES))}), detectors at "
+          f"{doc['detector_commit'][:10]}, code {doc['code_commit'][:10]}; "
           f"levels from the {MEASURED_DETECTOR} detector; lengths px at 1280 wide")
     levels = {name: level_statistics(EdgeNoiseModel(lv, doc), doc, args.seed, args.every)
               ["headline"] for name, lv in LEVELS.items()}

@@ -5,6 +5,10 @@ Prints a table per 1 m bin of |d| (all test frames, and the informative ones who
 determines a camera: at least 3 aligned markings, 1 per line and 2 per curve), how well the
 refined camera's own homography agrees with the output homography, and writes a PNG plot
 like the paper's Fig. 4.
+
+``--noise LEVEL ...`` repeats the test on edges drawn with the evaluation noise measured on
+real detections (``noise``), one table and plot per level, with the shares of right, trusted
+and trusted-wrong answers.
 """
 from __future__ import annotations
 
@@ -24,7 +28,8 @@ from ..metrics import iou_part
 from ..pipeline import Calibrator
 from ..prior import DEFAULT_PRIOR, load_prior
 from ..refine import visible_structure
-from .common import FRAME_SIZE, add_common_arguments, stats, synthetic_edges, timing_table
+from .common import (FRAME_SIZE, add_common_arguments, add_noise_argument, outcome_line, stats,
+                     synthetic_edges, timing_table)
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
@@ -38,6 +43,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                         "first answer is not trusted: default (the sport's: hog-pca for "
                         "soccer), a feature name, or none")
     add_common_arguments(p)
+    add_noise_argument(p)
 
 
 def displaced_cameras(prior, n: int, max_distance: float, seed: int):
@@ -59,7 +65,6 @@ def run(args: argparse.Namespace) -> int:
     prior = load_prior(args.prior or DEFAULT_PRIOR[args.sport])
     template = load_template(args.sport)
     feature = load_feature(args.feature, args.sport)
-    rect = (0.0, 0.0, template.length, template.width)
     t0 = time.perf_counter()
     at_mean = dataclasses.replace(prior, center_std=np.zeros(3))
     db = build_database(feature, at_mean, template, args.db_size, args.seed, progress=True)
@@ -76,10 +81,25 @@ def run(args: argparse.Namespace) -> int:
         print(f"fallback database: {len(fb)} poses at the mean centre (feature {name})")
     cal = Calibrator(db, feature, template, fallback=fallback)
     cams, dist = displaced_cameras(prior, args.n, args.max_distance, args.seed + 7)
+    for noise in [None] + list(args.noise or []):
+        print(f"\n== {'clean edges' if noise is None else f'noise {noise}'} ==")
+        rows, timings = _evaluate(cal, cams, dist, template, noise,
+                                  np.random.default_rng(args.seed + 11))
+        _report(np.array(rows, dtype=np.float64), timings, args,
+                feature.name if fallback is None else f"{feature.name}+{fallback.feature.name}",
+                noise)
+    return 0
+
+
+def _evaluate(cal: Calibrator, cams, dist: np.ndarray, template, noise: str | None,
+              rng: np.random.Generator) -> tuple[list, list]:
+    """Per test camera (|d|, informative, retrieval IoU_part, refined IoU_part, ok, camera vs
+    output homography IoU_part) and the calibrator's timings."""
+    rect = (0.0, 0.0, template.length, template.width)
     rows, timings = [], []
     for i in range(len(cams)):
         h_true = cams[i].homography
-        edges = synthetic_edges(h_true, template)
+        edges = synthetic_edges(h_true, template, rng=rng, noise=noise)
         informative = visible_structure(template, h_true, FRAME_SIZE) >= 3
         retrieved = cal.candidates(edges, FRAME_SIZE)[0].homography
         est = cal.calibrate(edges)
@@ -90,7 +110,12 @@ def run(args: argparse.Namespace) -> int:
         rows.append((dist[i], informative, iou_part(retrieved, h_true, FRAME_SIZE, rect),
                      refined, est.ok, agree))
         timings.append(est.timing_ms)
-    r = np.array(rows, dtype=np.float64)
+    return rows, timings
+
+
+def _report(r: np.ndarray, timings: list, args: argparse.Namespace, tag: str,
+            noise: str | None) -> None:
+    """Table per 1 m bin, summaries, outcome shares, timings and the plot of one condition."""
     d, info, ret, ref, ok, agree = r.T
     info, ok = info > 0, ok > 0
     print(f"test cameras: {len(r)} ({info.sum()} informative), |d| drawn uniform in 0..."
@@ -103,7 +128,7 @@ def run(args: argparse.Namespace) -> int:
         m = (d >= lo) & (d < hi)
         print(f"{lo:3.0f}-{hi:<3.0f} {m.sum():4d} {stats(ret[m]):>23} {stats(ref[m]):>23} "
               f"{stats(ref[m & info]):>23} {100 * ok[m].mean() if m.any() else 0:6.1f}")
-    for lo, hi in ((0, 5), (0, args.max_distance), (9, 10)):
+    for lo, hi in ((0, 5), (0, args.max_distance), (9, 10))[:3 if args.max_distance >= 10 else 2]:
         m = (d >= lo) & (d <= hi)
         print(f"|d| {lo:g}-{hi:g} m: retrieval {stats(ret[m])}, refined {stats(ref[m])}, "
               f"refined informative {stats(ref[m & info])}, ok {100 * ok[m].mean():.1f} %, "
@@ -112,13 +137,15 @@ def run(args: argparse.Namespace) -> int:
     print(f"camera vs output homography (IoU_part of the refined camera's own homography "
           f"against the output one, {has.sum()} frames): {stats(agree[has])}")
     print("\n".join(timing_table(timings)))
+    for lo, hi in ((0, 5), (0, args.max_distance)):
+        m = (d >= lo) & (d <= hi)
+        print(f"|d| {lo:g}-{hi:g} m: {outcome_line(ref[m], ok[m])}")
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
-    tag = feature.name if fallback is None else f"{feature.name}+{fallback.feature.name}"
-    png = out / f"synthetic_{args.sport}_{tag}.png"
+    suffix = "" if noise is None else f"_noise_{noise}"
+    png = out / f"synthetic_{args.sport}_{tag}{suffix}.png"
     cv2.imwrite(str(png), plot_bins(d, ret, ref, edges_bins))
     print(f"plot: {png}")
-    return 0
 
 
 def plot_bins(d: np.ndarray, ret: np.ndarray, ref: np.ndarray, bins: np.ndarray) -> np.ndarray:

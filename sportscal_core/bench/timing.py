@@ -10,7 +10,7 @@ import numpy as np
 from ..calibrator_setup import CalibratorSetup, add_fallback_arguments
 from ..fields import available_sports
 from ..prior import DEFAULT_PRIOR, load_prior
-from .common import describe_databases, synthetic_edges, timing_table
+from .common import add_noise_argument, describe_databases, synthetic_edges, timing_table
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
@@ -20,6 +20,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     add_fallback_arguments(p)
     p.add_argument("--n", type=int, default=200, help="frames (default 200)")
     p.add_argument("--seed", type=int, default=123)
+    add_noise_argument(p, many=False)
 
 
 def run(args: argparse.Namespace) -> int:
@@ -27,10 +28,13 @@ def run(args: argparse.Namespace) -> int:
                           detector=None, fallback=args.fallback,
                           fallback_database=args.fallback_database).loaded()
     cams = load_prior(DEFAULT_PRIOR[args.sport]).sample(args.n, seed=args.seed)
-    frames = [synthetic_edges(cams[i].homography, cal.template) for i in range(len(cams))]
+    rng = np.random.default_rng(args.seed)
+    frames = [synthetic_edges(cams[i].homography, cal.template, rng=rng, noise=args.noise)
+              for i in range(len(cams))]
     cal.calibrate(frames[0])  # warm-up (caches, first torch call)
     timings = [cal.calibrate(e).timing_ms for e in frames]
-    print(f"{args.n} frames 1280x720, {args.sport}, {describe_databases(cal)}, "
+    print(f"{args.n} frames 1280x720 ({args.noise or 'clean'} edges), {args.sport}, "
+          f"{describe_databases(cal)}, "
           f"top-{cal.config.top_k} candidates")
     print("\n".join(timing_table(timings)))
     ok = np.median([t["total"] for t in timings])

@@ -5,6 +5,9 @@ Prints IoU_part over all frames, the share of cuts whose first frame is right (I
 0.95), trusted poses that are wrong (IoU_part < 0.8 with ok), pan/tilt jitter (std of the
 frame-to-frame change of estimate - truth, raw and smoothed), time per frame by state, and
 how far the fixed-centre estimate is from the truth.
+
+``--noise LEVEL ...`` runs the same sequences again on edges drawn with the evaluation noise
+measured on real detections (``noise``), the figures printed per level.
 """
 from __future__ import annotations
 
@@ -19,7 +22,8 @@ from ..metrics import iou_part
 from ..prior import load_prior
 from ..smooth import PtzSmoother
 from ..track import TRACKING, Tracker
-from .common import FRAME_SIZE, describe_databases, synthetic_edges
+from .common import (FRAME_SIZE, add_noise_argument, describe_databases, outcome_line,
+                     synthetic_edges)
 
 FPS = 25.0
 
@@ -31,6 +35,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--sequences", type=int, default=4, help="sequences (default 4)")
     p.add_argument("--frames", type=int, default=250, help="frames per sequence (default 250)")
     p.add_argument("--seed", type=int, default=0)
+    add_noise_argument(p)
 
 
 def operator_path(rng: np.random.Generator, n: int, center: np.ndarray, prior) -> list:
@@ -55,11 +60,20 @@ def run(args: argparse.Namespace) -> int:
     cal = CalibratorSetup("soccer", database=args.database, feature=args.feature, detector=None,
                           fallback=args.fallback,
                           fallback_database=args.fallback_database).loaded()
+    for noise in [None] + list(args.noise or []):
+        print(f"\n== {'clean edges' if noise is None else f'noise {noise}'} ==")
+        _sequences(cal, prior, args, noise)
+    return 0
+
+
+def _sequences(cal, prior, args: argparse.Namespace, noise: str | None) -> None:
+    """Track ``args.sequences`` sequences (the same for every ``noise``) and print the figures."""
     template = cal.template
     rng = np.random.default_rng(args.seed)
+    noise_rng = np.random.default_rng(args.seed + 1)
     rect = (0.0, 0.0, template.length, template.width)
-    ious, states, ms, cut_first, wrong_trusted, jit_raw, jit_smooth, center_err = \
-        [], [], [], [], 0, [], [], []
+    ious, oks, states, ms, cut_first, wrong_trusted, jit_raw, jit_smooth, center_err = \
+        [], [], [], [], [], 0, [], [], []
     for s in range(args.sequences):
         main_c = rng.normal(prior.center_mean, prior.center_std)
         other_c = rng.normal(prior.center_mean, prior.center_std)
@@ -74,10 +88,12 @@ def run(args: argparse.Namespace) -> int:
                 segments += [err_raw, err_smooth]
                 err_raw, err_smooth = [], []
             cam = (main if on_main else other)[i]
-            est = tracker.update(synthetic_edges(cam.homography, template))
+            est = tracker.update(synthetic_edges(cam.homography, template, rng=noise_rng,
+                                                 noise=noise))
             iou = iou_part(est.homography, cam.homography, FRAME_SIZE, rect) \
                 if est.homography is not None else 0.0
             ious.append(iou)
+            oks.append(est.ok)
             states.append(est.state)
             ms.append(est.timing_ms["total"])
             if i in cut_at:
@@ -101,6 +117,7 @@ def run(args: argparse.Namespace) -> int:
     print(f"{args.sequences} sequences x {args.frames} frames (1280x720, {FPS:g} fps), "
           f"{describe_databases(cal)}")
     print(f"IoU_part mean {100 * ious.mean():.2f} %, median {100 * np.median(ious):.2f} %")
+    print(outcome_line(ious, np.array(oks)))
     print("states: " + ", ".join(f"{k} {states.count(k)}" for k in sorted(set(states))))
     print(f"cuts: first frame right (IoU_part >= 0.95, trusted) in {sum(cut_first)} of "
           f"{len(cut_first)}; trusted poses with IoU_part < 0.8: {wrong_trusted}")
@@ -113,4 +130,3 @@ def run(args: argparse.Namespace) -> int:
           f"{np.median(ms[~tracking]) if (~tracking).any() else float('nan'):.1f}")
     print(f"fixed-centre error after 100 frames: "
           f"{', '.join(f'{e:.2f}' for e in center_err) or 'not fixed'} m")
-    return 0
