@@ -47,6 +47,10 @@ STROKE_ELONGATION = 4.0
 """Clutter components at least this elongated (length / thickness) are strokes, else blobs."""
 
 
+CLUTTER_COLUMNS = ("length_px", "thickness_px", "angle_deg", "x", "y", "on_surface", "stroke_px")
+"""Columns of :attr:`FrameStatistics.clutter`."""
+
+
 @dataclass(frozen=True)
 class MarkingRun:
     """One polyline's stretch inside the frame: samples in image px with their unit normals."""
@@ -154,15 +158,14 @@ class FrameStatistics:
     """Per clean sample: the run's straight-trend offset (label error), px."""
     offset_residual: list[float] = field(default_factory=list)
     """Per clean sample: offset minus trend (detector position noise), px."""
-    clutter: np.ndarray = field(default_factory=lambda: np.zeros((0, 6)))
-    """(C, 6): length px, thickness px, angle deg (0..180, image x axis, clockwise),
-    centroid x, y (fractions of the frame), on the playing surface (1) or off (0)."""
+    clutter: np.ndarray = field(default_factory=lambda: np.zeros((0, len(CLUTTER_COLUMNS))))
+    """(C, 7), :data:`CLUTTER_COLUMNS`: length px, thickness px (area / length), angle deg
+    (0..180, image x axis, clockwise), centroid x, y (fractions of the frame), on the playing
+    surface (1) or off (0), stroke px (the widest stroke: 2 x the largest distance inside - 1)."""
     clutter_area_share: float = 0.0
     """Clutter px / frame px."""
 
 
-CLUTTER_COLUMNS = ("length_px", "thickness_px", "angle_deg", "x", "y", "on_surface")
-"""Columns of :attr:`FrameStatistics.clutter`."""
 
 
 def _fit_trend(arc: np.ndarray, offset: np.ndarray) -> np.ndarray | None:
@@ -191,7 +194,7 @@ def _sample_weights(arc: np.ndarray) -> np.ndarray:
 
 def clutter_components(edges: np.ndarray, h: np.ndarray, template: FieldTemplate,
                        near_px: float) -> tuple[np.ndarray, float]:
-    """(C, 6) clutter components (:data:`CLUTTER_COLUMNS`, native px) and their area share."""
+    """(C, 7) clutter components (:data:`CLUTTER_COLUMNS`, native px) and their area share."""
     hgt, w = edges.shape
     thin = render_edges(h, template, (w, hgt), line_width_px=1, antialias=False)
     radius = int(np.ceil(near_px))
@@ -203,7 +206,7 @@ def clutter_components(edges: np.ndarray, h: np.ndarray, template: FieldTemplate
     keep = np.flatnonzero(area >= MIN_CLUTTER_AREA_PX)
     keep = keep[keep > 0]
     if not len(keep):
-        return np.zeros((0, 6)), 0.0
+        return np.zeros((0, len(CLUTTER_COLUMNS))), 0.0
     ys, xs = np.nonzero(labels)
     lab = labels[ys, xs]
     cnt = np.bincount(lab, minlength=n).astype(np.float64)
@@ -216,12 +219,15 @@ def clutter_components(edges: np.ndarray, h: np.ndarray, template: FieldTemplate
     length = np.sqrt(12.0 * lam1)                 # a uniform bar of the same variance
     thickness = np.maximum(area / np.maximum(length, 1e-9), 1.0)
     angle = np.degrees(0.5 * np.arctan2(2 * cxy, cxx - cyy)) % 180.0
+    inner = np.zeros(n)
+    np.maximum.at(inner, lab, cv2.distanceTransform(mask, cv2.DIST_L2, 3)[ys, xs])
+    stroke = np.maximum(2.0 * inner - 1.0, 1.0)
     surface = render_surface_mask(h, template, (w, hgt))
     cx = np.clip(np.round(mx).astype(int), 0, w - 1)
     cy = np.clip(np.round(my).astype(int), 0, hgt - 1)
     on = (surface[cy, cx] > 0).astype(np.float64)
     k = keep
-    table = np.c_[length[k], thickness[k], angle[k], mx[k] / w, my[k] / hgt, on[k]]
+    table = np.c_[length[k], thickness[k], angle[k], mx[k] / w, my[k] / hgt, on[k], stroke[k]]
     return table, float(area[k].sum() / (w * hgt))
 
 
@@ -246,7 +252,7 @@ def measure_edges(edges: np.ndarray, h: np.ndarray, template: FieldTemplate) -> 
         out.offset_trend += (trend[ok] * scale).tolist()
         out.offset_residual += ((prof.offset[ok] - trend[ok]) * scale).tolist()
     table, share = clutter_components(edges, h, template, half + 2.0)
-    table[:, :2] *= scale
+    table[:, [0, 1, 6]] *= scale
     out.clutter, out.clutter_area_share = table, share
     return out
 
@@ -274,12 +280,14 @@ def summarise(frames: list[FrameStatistics]) -> dict:
     pool = {k: [v for f in frames for v in getattr(f, k)]
             for k in ("run_missing", "run_length", "gap_length", "width", "offset_raw",
                       "offset_trend", "offset_residual")}
-    clutter = np.concatenate([f.clutter for f in frames]) if frames else np.zeros((0, 6))
+    clutter = np.concatenate([f.clutter for f in frames]) if frames \
+        else np.zeros((0, len(CLUTTER_COLUMNS)))
     on_counts = [int(f.clutter[:, 5].sum()) for f in frames]
     off_counts = [int(len(f.clutter) - f.clutter[:, 5].sum()) for f in frames]
     frame_width = [float(np.median(f.width)) for f in frames if f.width]
     visible = float(np.sum(pool["run_length"]))
     elong = clutter[:, 0] / clutter[:, 1] if len(clutter) else np.zeros(0)
+    path_ratio = clutter[:, 1] / clutter[:, 6] if len(clutter) else np.zeros(0)
     pick = np.unique(np.linspace(0, len(clutter) - 1, min(len(clutter), COMPONENT_SAMPLE))
                      .round().astype(int)) if len(clutter) else np.zeros(0, int)
     x, y = (clutter[:, 3], clutter[:, 4]) if len(clutter) else (np.zeros(0), np.zeros(0))
@@ -306,6 +314,8 @@ def summarise(frames: list[FrameStatistics]) -> dict:
         "clutter_length_p90_px": float(np.quantile(clutter[:, 0], 0.9)) if len(clutter) else 0.0,
         "clutter_thickness_median_px": float(np.median(clutter[:, 1])) if len(clutter) else 0.0,
         "clutter_stroke_share": float(np.mean(elong >= STROKE_ELONGATION)) if len(elong) else 0.0,
+        "clutter_stroke_px_median": float(np.median(clutter[:, 6])) if len(clutter) else 0.0,
+        "clutter_path_ratio_median": float(np.median(path_ratio)) if len(clutter) else 0.0,
         "clutter_top_band_share": float(np.mean(y < 0.15)) if len(y) else 0.0,
         "clutter_corner_share": float(np.mean(corner)) if len(y) else 0.0,
         "clutter_area_share_mean": float(np.mean([f.clutter_area_share for f in frames])),

@@ -54,7 +54,8 @@ import numpy as np
 from ..camera import ImageSize
 from ..engine import render_edges, render_surface_mask
 from ..fields import FieldTemplate
-from .edge_statistics import QUANTILES, REF_WIDTH_PX, SEARCH_PX, STROKE_ELONGATION, marking_runs
+from .edge_statistics import (CLUTTER_COLUMNS, QUANTILES, REF_WIDTH_PX, SEARCH_PX,
+                              STROKE_ELONGATION, marking_runs)
 
 MEASURED = Path(__file__).with_name("noise_measured.json")
 """Statistics measured on real detections (``sportscal bench noise --measure``)."""
@@ -63,6 +64,11 @@ MEASURED_DETECTOR = "classical"
 JITTER_CELL_PX = 40.0
 """Correlation length of the position jitter field, px at 1280."""
 _PLACE_TRIES = 20
+SOLID_PATH_RATIO = 1.3
+"""A clutter component no thicker (area / length) than this many strokes is drawn solid."""
+_WALK_STEP_PX = 1.5
+_WALK_TURN_STD = (0.0, 0.05, 0.1, 0.2, 0.3, 0.45, 0.6, 0.8, 1.1)
+"""Heading change per step (rad) of the wandering strokes tried."""
 
 
 @dataclass(frozen=True)
@@ -101,7 +107,8 @@ class EdgeNoiseModel:
         self._q = {k: np.asarray(stats[k], np.float64)
                    for k in ("run_missing", "gap_length_px", "frame_width_px")}
         self._counts = {k: np.asarray(v, np.float64) for k, v in stats["clutter_per_frame"].items()}
-        rows = np.asarray(stats["clutter_components"]["rows"], np.float64).reshape(-1, 6)
+        rows = np.asarray(stats["clutter_components"]["rows"], np.float64)
+        rows = rows.reshape(-1, len(CLUTTER_COLUMNS))
         self._components = {True: rows[rows[:, 5] > 0.5], False: rows[rows[:, 5] <= 0.5]}
         self._jitter_px = float(stats["headline"]["offset_residual_std_px"])
 
@@ -185,12 +192,12 @@ class EdgeNoiseModel:
             if not len(pool) or not n or not region.any():
                 continue
             for _ in range(n):
-                length, thick, angle, fx, fy, _ = pool[rng.integers(len(pool))]
-                length, thick = length * scale, thick * scale
+                length, thick, angle, fx, fy, _, stroke = pool[rng.integers(len(pool))]
+                length, thick, stroke = length * scale, thick * scale, stroke * scale
                 clearance = SEARCH_PX * scale + 2.0 + 0.5 * length
                 place = _place(region, dist_to_marking, clearance, (fx * w, fy * hgt), rng)
                 if place is not None:
-                    _draw_component(clutter, place, length, thick, angle)
+                    _draw_component(clutter, place, length, thick, angle, stroke, rng)
         np.maximum(edges, clutter, out=edges)
 
 
@@ -227,23 +234,54 @@ def _place(region: np.ndarray, dist_to_marking: np.ndarray, clearance: float,
 
 
 def _draw_component(img: np.ndarray, centre: tuple[float, float], length: float, thick: float,
-                    angle_deg: float) -> None:
-    """A bar (strokes) or filled ellipse (blobs) of the given second-moment length, thickness
-    and area (length x thickness), white on ``img``."""
+                    angle_deg: float, stroke: float, rng: np.random.Generator) -> None:
+    """One clutter component, white on ``img``, of the given second-moment ``length``, mean
+    ``thick``ness (area / length), axis angle and widest ``stroke``: a component about as thick
+    as its stroke is solid (a bar when elongated, else an ellipse); a thinner stroke wanders
+    (a random walk of path length area / stroke whose extent comes closest to ``length``)."""
     a = math.radians(angle_deg)
-    if length / max(thick, 1e-6) >= STROKE_ELONGATION:
-        # a filled rotated rectangle; the inclusive fill adds about 1 px to either size
-        d = np.array([math.cos(a), math.sin(a)]) * 0.5 * max(length - 1.0, 1.0)
-        n = np.array([-math.sin(a), math.cos(a)]) * 0.5 * max(thick - 1.0, 0.0)
-        c = np.asarray(centre)
-        corners = np.array([c - d - n, c + d - n, c + d + n, c - d + n])
-        cv2.fillPoly(img, [np.round(corners * 8).astype(np.int32)], 255, cv2.LINE_8, shift=3)
+    if thick <= SOLID_PATH_RATIO * stroke:
+        if length / max(thick, 1e-6) >= STROKE_ELONGATION:
+            # a filled rotated rectangle; the inclusive fill adds about 1 px to either size
+            d = np.array([math.cos(a), math.sin(a)]) * 0.5 * max(length - 1.0, 1.0)
+            n = np.array([-math.sin(a), math.cos(a)]) * 0.5 * max(thick - 1.0, 0.0)
+            c = np.asarray(centre)
+            corners = np.array([c - d - n, c + d - n, c + d + n, c - d + n])
+            cv2.fillPoly(img, [np.round(corners * 8).astype(np.int32)], 255, cv2.LINE_8, shift=3)
+            return
+        semi_major = length / math.sqrt(3.0)            # variance a^2/4 = length^2/12
+        semi_minor = length * thick / (math.pi * semi_major)
+        axes = (int(round(8 * max(semi_major - 0.5, 0.5))),
+                int(round(8 * max(semi_minor - 0.5, 0.5))))
+        cv2.ellipse(img, (int(round(8 * centre[0])), int(round(8 * centre[1]))), axes,
+                    angle_deg, 0.0, 360.0, 255, -1, cv2.LINE_8, shift=3)
         return
-    semi_major = length / math.sqrt(3.0)            # variance a^2/4 = length^2/12
-    semi_minor = length * thick / (math.pi * semi_major)
-    axes = (int(round(8 * max(semi_major - 0.5, 0.5))), int(round(8 * max(semi_minor - 0.5, 0.5))))
-    cv2.ellipse(img, (int(round(8 * centre[0])), int(round(8 * centre[1]))), axes, angle_deg,
-                0.0, 360.0, 255, -1, cv2.LINE_8, shift=3)
+    pts = _wandering_path(length * thick / stroke, length, a, rng) + np.asarray(centre)
+    # OpenCV strokes thickness t 1 px (t = 1) or 2 * ((t + 1) // 2) + 1 px wide
+    t = 1 if stroke < 2.0 else 2 * max(1, int(round((stroke - 1.0) / 2.0)))
+    cv2.polylines(img, [np.round(pts * 8).astype(np.int32).reshape(-1, 1, 2)], False, 255, t,
+                  cv2.LINE_8, shift=3)
+
+
+def _wandering_path(path_px: float, extent_px: float, angle: float,
+                    rng: np.random.Generator) -> np.ndarray:
+    """(K, 2) points, centred at 0, of a random walk ``path_px`` long whose second-moment
+    extent comes closest to ``extent_px``, its axis turned to ``angle`` (rad)."""
+    k = max(3, int(path_px / _WALK_STEP_PX))
+    turns = rng.normal(size=k)
+    best, best_err = None, np.inf
+    for kappa in _WALK_TURN_STD:
+        heading = np.cumsum(kappa * turns)
+        p = np.cumsum(_WALK_STEP_PX * np.c_[np.cos(heading), np.sin(heading)], axis=0)
+        p -= p.mean(axis=0)
+        cov = p.T @ p / len(p)
+        evals, evecs = np.linalg.eigh(cov)
+        err = abs(math.sqrt(12.0 * evals[-1]) - extent_px)
+        if err < best_err:
+            axis = math.atan2(evecs[1, -1], evecs[0, -1])
+            c, s = math.cos(angle - axis), math.sin(angle - axis)
+            best, best_err = p @ np.array([[c, s], [-s, c]]), err
+    return best
 
 
 def noise_model(level: str) -> EdgeNoiseModel:

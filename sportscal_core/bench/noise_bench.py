@@ -40,6 +40,8 @@ TOLERANCES: dict[str, tuple[str, float]] = {
     "clutter_on_surface_share": ("abs", 0.15),
     "clutter_length_median_px": ("rel", 0.35),
     "clutter_thickness_median_px": ("rel", 0.35),
+    "clutter_stroke_px_median": ("abs", 1.0),
+    "clutter_path_ratio_median": ("rel", 0.35),
 }
 """How close the ``real`` level's statistics must come to the measured ones: ``abs`` difference
 or ``rel``ative difference (of the measured value) at most the number."""
