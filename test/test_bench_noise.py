@@ -133,3 +133,24 @@ def test_measuring_finds_a_planted_gap_and_blob(template, frame):
     assert length == pytest.approx(40 * scale, rel=0.1)
     assert thick == pytest.approx(6 * scale, rel=0.15)
     assert after.clutter[0, 3] == pytest.approx(x / size[0], abs=0.01)
+
+
+@pytest.mark.parametrize("argv, expected", [
+    (["bench", "worldcup", "--noise", "light", "real", "harsh"], ["light", "real", "harsh"]),
+    (["bench", "synthetic", "--noise", "real"], ["real"]),
+    (["bench", "video", "--noise", "harsh"], ["harsh"]),
+    (["bench", "timing", "--noise", "real"], "real"),
+    (["bench", "video"], None),
+])
+def test_benches_take_noise_levels(argv, expected):
+    from sportscal_core.cli import build_parser
+
+    assert build_parser().parse_args(argv).noise == expected
+
+
+def test_benches_refuse_an_unknown_level(capsys):
+    from sportscal_core.cli import build_parser
+
+    with pytest.raises(SystemExit):
+        build_parser().parse_args(["bench", "worldcup", "--noise", "extreme"])
+    assert "invalid choice" in capsys.readouterr().err

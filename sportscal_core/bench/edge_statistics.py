@@ -18,9 +18,10 @@ sample the edge image is read along the marking's normal within +-``SEARCH_PX``:
   error and only the *residual* about it as the detector's position noise.
 
 Clutter: edge pixels farther than ``SEARCH_PX`` + 2 px from every true marking, as 8-connected
-components of at least ``MIN_CLUTTER_AREA_PX`` px; each with its length and thickness (a bar of
-the same second moments), its axis angle, its centroid and whether it lies on the projected
-playing surface (players, shadows) or off it (boards, crowd, score graphics).
+components of at least ``MIN_CLUTTER_AREA_PX`` px; each with its length (a bar of the same
+second moments) and mean thickness (area / length), its widest stroke (from the distance inside
+it: a thin outline is long but thin-stroked), its axis angle, its centroid and whether it lies on
+the projected playing surface (players, shadows) or off it (boards, crowd, score graphics).
 """
 from __future__ import annotations
 

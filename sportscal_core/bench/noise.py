@@ -28,6 +28,21 @@ A noisy edge image of a true homography is drawn as:
 
 Every draw of a distribution picks a quantile u ~ U(``quantile_range``) of the measured one.
 
+Measured (``noise_measured.json``: 111 labelled dev stills of ``eagle_premier_league``, 960x540,
+and WorldCup frames 16 and 17; the classical detector at commit 797a82c; px at 1280 wide):
+
+* markings: a visible run misses 27 % of its length on average (median 9 %; 12 % of runs are
+  missing altogether), in 4.2 gaps per 1000 px of marking, median gap 19 px;
+* line width 5.3 px (median ink across the line); position noise about the per-run label trend
+  0.82 px (robust std); the trend itself, i.e. the labels' error, median 0.84 px, p90 2.3 px;
+* clutter: 29 components per frame (median 20), 99 % on the playing surface (players,
+  shadows, the broadcaster's logo; the detector masks boards and crowd), median length 33 px,
+  thickness 5.3 px, widest stroke 4.9 px, 63 % elongated (length >= 4 x thickness), 13 % in the
+  frame's corners (score graphics, logos), 6 % in the top 15 % of the frame.
+
+The network detector (stored beside) misses a little more (29 %) in shorter gaps (median 9 px),
+draws thinner lines (4.0 px) and thinner, shorter clutter (median 10 px long, 2.7 px thick).
+
 Levels (``LEVELS``), all from the product's default detector (``MEASURED_DETECTOR``):
 
 ========  =============  ==============  =============  ============  ================
