@@ -50,10 +50,15 @@ level     missing_scale  quantile_range  clutter_scale  jitter_scale  meaning
 ========  =============  ==============  =============  ============  ================
 light     0.5            0 .. 1          0.5            0.5           half the real noise
 real      1              0 .. 1          1              1             as measured
-harsh     1              0.5 .. 1        2              2             the worse half of every
-                                                                      measured distribution,
-                                                                      twice the clutter and jitter
+harsh     1              0.5 .. 1        1              1.5           the worse half of every
+                                                                      measured distribution
+                                                                      (each draw as bad as a real
+                                                                      frame's median or worse),
+                                                                      1.5 x the position noise
 ========  =============  ==============  =============  ============  ================
+
+Harsh stays within what was measured: its per-frame clutter counts are those of the worse half of
+the real frames (median 19 on the surface, p90 58, the worst frame 137), not a multiple of them.
 """
 from __future__ import annotations
 
@@ -100,7 +105,7 @@ class NoiseLevel:
 LEVELS: dict[str, NoiseLevel] = {
     "light": NoiseLevel("light", 0.5, (0.0, 1.0), 0.5, 0.5),
     "real": NoiseLevel("real", 1.0, (0.0, 1.0), 1.0, 1.0),
-    "harsh": NoiseLevel("harsh", 1.0, (0.5, 1.0), 2.0, 2.0),
+    "harsh": NoiseLevel("harsh", 1.0, (0.5, 1.0), 1.0, 1.5),
 }
 """The ``--noise`` levels, mildest first."""
 
