@@ -106,6 +106,18 @@ def measure(detectors: list[str], worldcup: Path) -> dict:
     return doc
 
 
+def format_json(obj: object, depth: int = 0) -> str:
+    """JSON with objects (and lists of objects) opened up to three levels deep, one line per
+    member, and every list of numbers on one line (short, readable diffs)."""
+    pad = " " * (depth + 1)
+    if depth < 3 and isinstance(obj, dict) and obj:
+        items = (f"{pad}{json.dumps(k)}: {format_json(v, depth + 1)}" for k, v in obj.items())
+        return "{\n" + ",\n".join(items) + "\n" + " " * depth + "}"
+    if depth < 3 and isinstance(obj, list) and obj and isinstance(obj[0], dict):
+        return "[\n" + ",\n".join(pad + json.dumps(v) for v in obj) + "\n" + " " * depth + "]"
+    return json.dumps(obj)
+
+
 def level_statistics(model: EdgeNoiseModel, doc: dict, seed: int, every: int = 1) -> dict:
     """Statistics (``edge_statistics.summarise``) of ``model``'s edge images of the stored
     homographies, frame k drawn with seed (seed, k)."""
@@ -130,7 +142,7 @@ def run(args: argparse.Namespace) -> int:
     path = Path(args.file)
     if args.measure:
         doc = measure(args.detectors, Path(args.worldcup))
-        path.write_text(json.dumps(doc, indent=1) + "\n", encoding="utf-8")
+        path.write_text(format_json(doc) + "\n", encoding="utf-8")
         print(f"wrote {path} ({len(doc['frames'])} frames)")
     doc = json.loads(path.read_text(encoding="utf-8"))
     print(f"measured: {len(doc['frames'])} labelled frames (dev stills of {SOURCE} and "
