@@ -173,6 +173,7 @@ def _align_one(mi, problem, n_ref, with_normal, vi, rf, rb, jtj, jtr):
         if u < 0.5 or u > w - 0.5 or v < 0.5 or v > h - 0.5:
             continue
         d, gx, gy = _bilinear(level_maps, u - 0.5, v - 0.5)
+        d = min(d, t)  # the maps may be truncated farther than this problem's truncation
         count += 1
         rf[p] = d
         rho_f += d * d / (d * d + s2) * rho_scale
@@ -245,7 +246,8 @@ def align_batch(m, problem):
 
     ``problem`` = (points, level_maps, edge_px, field_maps, to_map, truncation, sigma2,
     backward_weight): points (N, 3) homogeneous template points (m); level_maps (h, w, 3)
-    observed truncated distance (level px) and its gradient; edge_px (K, 3) homogeneous
+    observed truncated distance (level px, truncated at or beyond ``truncation``) and its
+    gradient; edge_px (K, 3) homogeneous
     observed edge pixel centres (level px); field_maps (hm, wm, 3) template distance (m)
     and gradient; to_map (3,) scale, x offset, y offset of field metres -> field-map
     pixels; truncation (level px); sigma2 the Geman-McClure scale (px^2); the backward

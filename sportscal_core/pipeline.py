@@ -3,7 +3,10 @@
 Retrieve the k nearest database poses by edge feature, refine them all at once on the coarse
 truncated distance image and the best through the finer levels (Lucas-Kanade,
 :mod:`sportscal_core.refine`), and keep the best aligned; when that answer is not trusted and
-a fallback database (another feature) is given, do the same with it and keep the better.
+a fallback database (another feature) is given, do the same with it and keep the better;
+when the answer is still not trusted, do the same with camera hypotheses from the straight
+lines of the edge image (:mod:`sportscal_core.candidates`), which do not depend on the
+image's global look (``CalibratorConfig.line_hypotheses``).
 Confidence comes from the alignment itself: the share of model marking points on an observed
 edge (precision) and of observed edge pixels on the model (recall).
 """
@@ -15,11 +18,13 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 
 from .camera import CameraBatch, PTZCamera
+from .candidates import CandidateSource, LineHypothesisSource, RetrievalSource
 from .database import FeatureDatabase
 from .detect import MarkingDetector
 from .engine import render_edges
 from .features import EdgeFeature
 from .fields import FieldTemplate
+from .prior import VenuePrior
 from .refine import Alignment, DistancePyramid, RefineConfig, observe, refine
 
 MIN_EDGE_PIXELS = 200
@@ -46,6 +51,18 @@ class CalibratorConfig:
     confidence_threshold: float = 0.5
     """Below this confidence the frame is not calibrated (``ok`` false)."""
     refine: RefineConfig = field(default_factory=RefineConfig)
+    line_hypotheses: str = "untrusted"
+    """When cameras from the edge image's straight lines are refined as well: ``never``,
+    ``untrusted`` (after the retrieval and the fallback gave no trusted answer) or
+    ``always`` (with the retrieved candidates)."""
+
+    def __post_init__(self) -> None:
+        if self.line_hypotheses not in LINE_HYPOTHESES:
+            raise ValueError(f"line_hypotheses must be one of {LINE_HYPOTHESES}, got "
+                             f"{self.line_hypotheses!r}")
+
+
+LINE_HYPOTHESES = ("never", "untrusted", "always")
 
 
 @dataclass(frozen=True)
@@ -100,6 +117,10 @@ class Calibrator:
                              f"{database.sport}")
         self.fallback = fallback
         self.sport = database.sport
+        self.retrieval = RetrievalSource(database, feature, config.top_k)
+        self.lines: CandidateSource | None = None if config.line_hypotheses == "never" else \
+            LineHypothesisSource(template, VenuePrior.from_dict(database.prior, "database"),
+                                 config.refine)
         self._cameras = database.camera_batch()
         # a database whose poses share one centre gets the single-centre schedule
         one_center = np.ptp(self._cameras.center, axis=0).max() < 1e-6
@@ -123,8 +144,7 @@ class Calibrator:
     def candidates(self, edges: np.ndarray, image_size: tuple[int, int]) -> CameraBatch:
         """Retrieved cameras (nearest first), scaled to ``image_size``."""
         idx, _ = self.database.query(self.feature.embed(edges), self.config.top_k)
-        return CameraBatch.from_array(self.database.cameras[idx[0]], self.database.image_size,
-                                      self._cameras.base_tilt).scaled(image_size)
+        return self.database.camera_batch(idx[0]).scaled(image_size)
 
     def check_edges(self, edges: np.ndarray) -> None:
         """Raise ValueError for input that is not an edge image of the database's aspect."""
@@ -164,25 +184,44 @@ class Calibrator:
 
     def relocalise(self, edges: np.ndarray, levels: DistancePyramid
                    ) -> tuple[Alignment, float]:
-        """Retrieve candidates and refine them; when the answer is not trusted, also those
-        of the fallback, keeping the better (trusted first, then confidence). Returns the
-        alignment and retrieval ms."""
+        """Retrieve candidates and refine them; while the answer is not trusted, also those
+        of the fallback, then the line hypotheses (``config.line_hypotheses`` untrusted),
+        keeping the better (trusted first, then confidence). Returns the alignment and the
+        ms spent proposing candidates."""
         best, retrieve_ms = self._search(edges, levels)
-        if self.fallback is not None and not self.judge(best)[0]:
-            other, other_ms = self.fallback._search(edges, levels)
+        searches = [] if self.fallback is None else [self.fallback._search]
+        if self.config.line_hypotheses == "untrusted":
+            searches.append(self._line_search)
+        for search in searches:
+            if self.judge(best)[0]:
+                break
+            other, other_ms = search(edges, levels)
             retrieve_ms += other_ms
-            if (self.judge(other)[0], confidence_from_alignment(other)) > \
+            if other is not None and (self.judge(other)[0], confidence_from_alignment(other)) > \
                     (False, confidence_from_alignment(best)):
                 best = other
         return best, retrieve_ms
 
     def _search(self, edges: np.ndarray, levels: DistancePyramid) -> tuple[Alignment, float]:
-        """This database's candidates, refined: (alignment, retrieval ms). The feature sees
-        the pyramid's copy of the edges at its input size (resized once)."""
+        """This database's candidates (with the line hypotheses when they always run),
+        refined: (alignment, ms proposing candidates)."""
         t0 = time.perf_counter()
-        cams = self.candidates(levels.resized(self.feature.input_size),
-                               (edges.shape[1], edges.shape[0]))
+        cams = self.retrieval.propose(levels)
+        if self.config.line_hypotheses == "always":
+            cams = CameraBatch.from_array(np.concatenate(
+                [cams.as_array(), self.lines.propose(levels).as_array()]), cams.image_size)
         t1 = time.perf_counter()
+        return refine(levels, self.template, cams, self.refine_config), 1e3 * (t1 - t0)
+
+    def _line_search(self, edges: np.ndarray, levels: DistancePyramid
+                     ) -> tuple[Alignment | None, float]:
+        """The line hypotheses, refined: (alignment, or None without any hypothesis; ms
+        proposing them)."""
+        t0 = time.perf_counter()
+        cams = self.lines.propose(levels)
+        t1 = time.perf_counter()
+        if not len(cams):
+            return None, 1e3 * (t1 - t0)
         return refine(levels, self.template, cams, self.refine_config), 1e3 * (t1 - t0)
 
     def calibrate(self, edges: np.ndarray) -> CameraEstimate:

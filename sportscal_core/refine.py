@@ -70,6 +70,13 @@ class RefineConfig:
     """The stages for starts that all share one centre (a database built at one camera
     position): nothing says how far the real camera is from it, so the centre is free from
     the first stage (``bench synthetic`` at 9-10 m: 91.2 % IoU_part against 86 %)."""
+    tight_truncation_px: tuple[float, ...] = (16.0,)
+    """After the schedule, the best camera is refined again on the finest level with each of
+    these truncations in turn (px of a 1280-wide frame), ``tight_iterations`` LM steps each:
+    the schedule's wide truncation gives the basin, but a clutter stroke or board edge within
+    it still pulls the pose, and a missing marking drags its points to the nearest other
+    edge; past the tight truncation they have no weight (outlier rejection). Empty: none."""
+    tight_iterations: int = 3
     polish_iterations: int = 3
     """8-parameter homography iterations at the finest level (0: camera only)."""
     polish_max_area_change: float = 4.0
@@ -256,10 +263,14 @@ class _LevelProblem:
     (field metres -> level px), evaluated and searched by the compiled kernels."""
 
     def __init__(self, level: DistanceLevel, model: TemplateModel, config: RefineConfig,
-                 index: int, budget: tuple[int, int] | None = None):
+                 index: int, budget: tuple[int, int] | None = None,
+                 truncation_px: float | None = None):
         """``budget``: (template points, observed edge pixels) instead of the level's
-        ``max_model_points`` and ``max_observed_points``."""
+        ``max_model_points`` and ``max_observed_points``; ``truncation_px`` (px of a
+        1280-wide frame, at most the level's): a tighter truncation than the level's."""
         self.level, self.model, self.config = level, model, config
+        self.truncation = level.truncation if truncation_px is None else \
+            min(level.truncation, truncation_px * level.size[0] / 1280.0)
         if budget is None:
             budget = (config.max_model_points[index], config.max_observed_points[index])
         self.max_points = budget[0]
@@ -287,7 +298,7 @@ class _LevelProblem:
         lv, md = self.level, self.model
         return (self.points, lv.maps, self.edge_px, md.maps,
                 np.array([md.to_map[0, 0], md.to_map[0, 2], md.to_map[1, 2]]),
-                float(lv.truncation), float((lv.truncation / 3.0) ** 2),
+                float(self.truncation), float((self.truncation / 3.0) ** 2),
                 float(self.config.backward_weight))
 
     def align(self, m: np.ndarray) -> "_Residuals":
@@ -350,12 +361,13 @@ class _Residuals:
 
 def _refine_stage(levels: Sequence[DistanceLevel], model: TemplateModel, params: np.ndarray,
                   frame: tuple, index: int, iterations: int, config: RefineConfig,
-                  free_center: bool) -> tuple[np.ndarray, np.ndarray]:
+                  free_center: bool, truncation_px: float | None = None
+                  ) -> tuple[np.ndarray, np.ndarray]:
     """Refine cameras (B, 7: log f px, pan, tilt, roll rad, centre m; full-res ``frame`` =
-    (width, height, base tilt)), each from its own start, at pyramid level ``index``;
-    returns them and their costs."""
+    (width, height, base tilt)), each from its own start, at pyramid level ``index``
+    (``truncation_px``: see :class:`_LevelProblem`); returns them and their costs."""
     level = levels[index]
-    prob = _LevelProblem(level, model, config, index)
+    prob = _LevelProblem(level, model, config, index, truncation_px=truncation_px)
     camera = (frame[0] / 2.0, frame[1] / 2.0, level.scale, frame[2])
     prob.restrict_to_view(ptz_homographies(params, np.zeros((0, 3)), *camera))
     if config.free_center and free_center:
@@ -423,6 +435,9 @@ def refine(levels: Sequence[DistanceLevel], template: FieldTemplate,
                                       frame[1] / 2.0, 1.0, frame[2])
                 cost = evaluate(levels, template, hs, finest, config, config.rank_points)
             params = params[np.argsort(cost)[:keep]]
+    for truncation in config.tight_truncation_px:
+        params, _ = _refine_stage(levels, model, params[:1], frame, finest,
+                                  config.tight_iterations, config, True, truncation)
     p = params[0]
     cam = PTZCamera(float(np.exp(p[0])), float(p[1]), float(p[2]), p[4:7],
                     cams.image_size, float(p[3]), frame[2])
