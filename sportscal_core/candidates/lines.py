@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+import cv2
 import numpy as np
 
 from ..refine import DistancePyramid
@@ -28,23 +29,29 @@ class ImageLines:
 
 def find_lines(levels: DistancePyramid, max_lines: int = 10, min_length_px: float = 80.0,
                band_px: float = 6.0, max_gap_px: float = 48.0,
-               max_pixels: int = 1000) -> ImageLines:
+               max_pixels: int = 1000, width: int = 640) -> ImageLines:
     """The ``max_lines`` best supported straight lines of the edge image.
 
-    The finest pyramid level's edge pixels (at most ``max_pixels``, evenly thinned) vote in
+    The edge pixels of the pyramid's copy ``width`` px wide (at most ``max_pixels``, evenly
+    thinned: the cost does not grow with the width, the precision does) vote in
     a (angle, offset) accumulator; each peak, best first, takes the pixels within
     ``band_px`` of it that no earlier line took, is refitted to them by total least squares
     and keeps the longest run of them with gaps under ``max_gap_px``; a run shorter than
     ``min_length_px`` is no line. Lengths in px of a 1280-wide frame."""
-    level = levels[-1]
-    s = level.scale
-    to_level = s * levels.edges.shape[1] / 1280.0
-    pts = level.edge_px[:, :2]
+    h, w = levels.edges.shape
+    lw = min(width, w)
+    s = lw / w
+    size = (lw, max(1, round(h * lw / w)))
+    lit = cv2.findNonZero((levels.resized(size) >= 48).astype(np.uint8))
+    if lit is None:
+        return ImageLines(np.zeros((0, 3)), np.zeros((0, 2, 2)), np.zeros(0))
+    pts = lit.reshape(-1, 2).astype(np.float64) + 0.5
+    to_level = lw / 1280.0
     if len(pts) > max_pixels:
         pts = pts[::-(-len(pts) // max_pixels)]
     theta = (np.arange(ANGLES) + 0.5) * np.pi / ANGLES
     normals = np.stack([np.cos(theta), np.sin(theta)], axis=1)
-    diag = float(np.hypot(*level.size))
+    diag = float(np.hypot(*size))
     rho = (pts @ normals.T + diag).astype(np.float32)  # (P, A), offsets shifted to be >= 0
     bins = int(np.ceil(2 * diag)) + 1
     votes = np.bincount((np.arange(ANGLES) * bins + rho.astype(np.int64)).ravel(),
