@@ -25,7 +25,8 @@ from .engine import render_edges
 from .features import EdgeFeature
 from .fields import FieldTemplate
 from .prior import VenuePrior
-from .refine import Alignment, DistancePyramid, RefineConfig, observe, refine
+from .refine import (RELOCALISE_TIGHT_PX, Alignment, DistancePyramid, RefineConfig, observe,
+                     refine)
 
 MIN_EDGE_PIXELS = 200
 """An edge image with fewer lit pixels (at 1280x720, scaled with the area) has no field."""
@@ -50,7 +51,8 @@ class CalibratorConfig:
     """Database neighbours retrieved per frame; all are refined at the coarsest level."""
     confidence_threshold: float = 0.5
     """Below this confidence the frame is not calibrated (``ok`` false)."""
-    refine: RefineConfig = field(default_factory=RefineConfig)
+    refine: RefineConfig = field(
+        default_factory=lambda: RefineConfig(tight_truncation_px=RELOCALISE_TIGHT_PX))
     line_hypotheses: str = "untrusted"
     """When cameras from the edge image's straight lines are refined as well: ``never``,
     ``untrusted`` (after the retrieval and the fallback gave no trusted answer) or

@@ -47,6 +47,14 @@ POINT_SPACING_M = 0.5
 FIELD_MAP_MARGIN_M = 20.0
 
 
+RELOCALISE_TIGHT_PX = (16.0,)
+"""The tight pass of a relocalisation (``RefineConfig.tight_truncation_px``). From 42
+WorldCup ground-truth cameras (every 5th of 209) perturbed by 4 % focal, 0.6 deg pan,
+0.3 deg tilt and 1-2 m centre, on edges with occluders, missing regions, clutter strokes and
+board edges: IoU_part 92.83 -> 93.02 (share >= 95: 64.3 -> 66.7 %); tracking leaves it out
+(its 3 ms)."""
+
+
 @dataclass(frozen=True)
 class RefineConfig:
     """Refinement settings; pixel sizes are for a 1280-wide frame and scale with each level."""
@@ -70,13 +78,19 @@ class RefineConfig:
     """The stages for starts that all share one centre (a database built at one camera
     position): nothing says how far the real camera is from it, so the centre is free from
     the first stage (``bench synthetic`` at 9-10 m: 91.2 % IoU_part against 86 %)."""
-    tight_truncation_px: tuple[float, ...] = (16.0,)
+    tight_truncation_px: tuple[float, ...] = ()
     """After the schedule, the best camera is refined again on the finest level with each of
     these truncations in turn (px of a 1280-wide frame), ``tight_iterations`` LM steps each:
     the schedule's wide truncation gives the basin, but a clutter stroke or board edge within
     it still pulls the pose, and a missing marking drags its points to the nearest other
-    edge; past the tight truncation they have no weight (outlier rejection). Empty: none."""
+    edge; past the tight truncation they have no weight (outlier rejection). Empty: none
+    (the calibrator's relocalisation uses one pass: :data:`RELOCALISE_TIGHT_PX`)."""
     tight_iterations: int = 3
+    robust_scale: float = 1.0 / 3.0
+    """Geman-McClure scale as a share of the truncation: a residual of this much weighs half
+    as much as a perfect one in the normal equations and a few times it almost nothing, so
+    clutter beside a marking and a missing marking's points pull little (a large value
+    gives plain truncated least squares)."""
     polish_iterations: int = 3
     """8-parameter homography iterations at the finest level (0: camera only)."""
     polish_max_area_change: float = 4.0
@@ -298,7 +312,7 @@ class _LevelProblem:
         lv, md = self.level, self.model
         return (self.points, lv.maps, self.edge_px, md.maps,
                 np.array([md.to_map[0, 0], md.to_map[0, 2], md.to_map[1, 2]]),
-                float(self.truncation), float((self.truncation / 3.0) ** 2),
+                float(self.truncation), float((self.truncation * self.config.robust_scale) ** 2),
                 float(self.config.backward_weight))
 
     def align(self, m: np.ndarray) -> "_Residuals":

@@ -12,7 +12,8 @@ from sportscal_core.engine import render_edges
 from sportscal_core.fields import load_template
 from sportscal_core.metrics import iou_part
 from sportscal_core.prior import load_prior
-from sportscal_core.refine import RefineConfig, evaluate, observe, refine
+from sportscal_core.refine import (RELOCALISE_TIGHT_PX, RefineConfig, evaluate, observe, refine,
+                                   visible_structure)
 
 SIZE = (1280, 720)
 TEMPLATE = load_template("soccer")
@@ -86,6 +87,29 @@ def test_robust_to_occlusion_and_clutter(cameras):
         a = refine(observe(edges), TEMPLATE, [perturbed(cam, rng)])
         good += iou_part(a.homography, cam.homography, SIZE, RECT) > 0.95
     assert good >= 7  # of 8
+
+
+def test_robust_cost_is_not_pulled_by_clutter_beside_the_markings():
+    """A 12 px band of clutter 36 px beside every marking (ad-board edges, shadows): from
+    the true camera, plain truncated least squares is pulled towards the bands; the robust
+    cost with the relocalisation's tight pass stays on the markings."""
+    cams = load_prior("worldcup").sample(200, seed=3)
+    cams = [cams[i] for i in range(len(cams))
+            if visible_structure(TEMPLATE, cams[i].homography, SIZE) >= 6][:10]
+    plain = RefineConfig(robust_scale=1e3)
+    robust = RefineConfig(tight_truncation_px=RELOCALISE_TIGHT_PX)
+    rows = []
+    for cam in cams:
+        edges = render_edges(cam.homography, TEMPLATE, SIZE, line_width_px=4)
+        band = cv2.warpAffine(cv2.dilate(edges, np.ones((12, 12), np.uint8)),
+                              np.float32([[1, 0, 0], [0, 1, -36]]), SIZE)
+        levels = observe(np.maximum(edges, band))
+        rows.append([iou_part(refine(levels, TEMPLATE, [cam], c).homography, cam.homography,
+                              SIZE, RECT) for c in (plain, robust)])
+    r = np.array(rows)
+    assert r[:, 1].mean() > 0.975 and r[:, 1].mean() > r[:, 0].mean() + 0.01, r
+    worst = np.argmin(r[:, 0])
+    assert r[worst, 0] < 0.92 < 0.98 < r[worst, 1], r
 
 
 def test_multi_start_keeps_the_best_candidate(cameras):

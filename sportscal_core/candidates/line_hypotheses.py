@@ -23,8 +23,10 @@ from ..prior import VenuePrior
 from ..refine import DistancePyramid, RefineConfig, evaluate
 from .lines import ImageLines, find_lines
 
-MIN_TEMPLATE_LINE_M = 5.0
-"""Template straight markings shorter than this are not matched (too short to see well)."""
+MIN_TEMPLATE_LINE_M = 6.0
+"""Template straight markings shorter than this are not matched: the 5.5 m goal-area sides
+are seldom found as lines, and leaving them out takes 40 % of the pairs (same WorldCup
+figures)."""
 CENTER_STEPS = (-1.0, 0.0, 1.0)
 """Camera centres tried: the prior's mean moved by these multiples of its standard deviation
 in distance (Y) and height (Z) together, farther back being higher (WorldCup: a camera 10 m
@@ -42,7 +44,7 @@ class LineHypothesisSource:
     name = "lines"
 
     def __init__(self, template: FieldTemplate, prior: VenuePrior,
-                 config: RefineConfig = RefineConfig(), max_lines: int = 8, keep: int = 8,
+                 config: RefineConfig = RefineConfig(), max_lines: int = 10, keep: int = 8,
                  max_scored: int = 400, roll_margin_deg: float = 4.0,
                  range_margin: float = 0.1, overlap_margin: float = 0.25):
         """``range_margin``: share of each prior range (pan, tilt, log focal) added on both

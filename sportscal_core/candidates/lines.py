@@ -29,7 +29,7 @@ class ImageLines:
 
 def find_lines(levels: DistancePyramid, max_lines: int = 10, min_length_px: float = 80.0,
                band_px: float = 6.0, max_gap_px: float = 48.0,
-               max_pixels: int = 1000, width: int = 640) -> ImageLines:
+               max_pixels: int = 1500, width: int = 640) -> ImageLines:
     """The ``max_lines`` best supported straight lines of the edge image.
 
     The edge pixels of the pyramid's copy ``width`` px wide (at most ``max_pixels``, evenly
