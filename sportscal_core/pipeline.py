@@ -43,6 +43,8 @@ ones (ice hockey, 300 frames within 5 m: all 5 trusted answers with IoU_part < 0
 deg; WorldCup: the two answers above 2 deg score 0.04 and 0.78)."""
 AMBIGUOUS = "too few markings in view (ambiguous)"
 """Reason of a frame whose markings in view do not determine a camera on their own."""
+WRONG_LINES = "markings matched to the wrong lines"
+"""Reason of a pose with a long marking unobserved and a long observed stretch unexplained."""
 
 
 @dataclass(frozen=True)
@@ -177,7 +179,7 @@ class Calibrator:
         if conf < self.config.confidence_threshold:
             return False, "low confidence", conf
         if a.contradicted:
-            return False, "markings matched to the wrong lines", conf
+            return False, WRONG_LINES, conf
         return True, "", conf
 
     def estimate(self, a: Alignment, timing: dict, state: str) -> CameraEstimate:

@@ -11,7 +11,9 @@ fast whip pan, a lost stretch), the same frame is relocalised by retrieval. Stat
 
 A tracked frame close to the last trusted pose is trusted on fewer markings than a single
 frame needs (a centre circle and the halfway line alone are ambiguous in one frame, not in a
-shot whose earlier frames showed more).
+shot whose earlier frames showed more), and despite the wrong-lines check (a far touchline
+lost against the boards while board edges or a net line stand unexplained: small steps from
+a right pose do not jump a line; a relocalised frame still has to pass it).
 
 The centre of a broadcast camera does not move during a match, and a programme cuts between
 a few such cameras. Once enough consecutive frames of one camera were tracked with high
@@ -30,7 +32,7 @@ from pathlib import Path
 import numpy as np
 
 from .camera import PTZCamera
-from .pipeline import AMBIGUOUS, Calibrator, CameraEstimate
+from .pipeline import AMBIGUOUS, WRONG_LINES, Calibrator, CameraEstimate
 from .refine import Alignment, RefineConfig, observe, refine
 
 TRACKING = "tracking"
@@ -142,9 +144,10 @@ class Tracker:
             t2 = time.perf_counter()
             est = cal.estimate(a, {**timing, "track": 1e3 * (t2 - t1),
                                    "total": 1e3 * (t2 - t0)}, TRACKING)
-            if (not est.ok and est.reason == AMBIGUOUS and self._near_previous(a.camera)
+            if (not est.ok and est.reason in (AMBIGUOUS, WRONG_LINES)
+                    and self._near_previous(a.camera)
                     and est.confidence >= cal.config.confidence_threshold
-                    and abs(a.camera.horizon_roll) <= cal.max_roll and not a.contradicted):
+                    and abs(a.camera.horizon_roll) <= cal.max_roll):
                 est = replace(est, ok=True, reason="")
             if est.ok:
                 return self._accept(est)
