@@ -1,4 +1,5 @@
 """Tracking a camera stream: state transitions, recovery, the fixed-centre estimate."""
+import cv2
 import numpy as np
 import pytest
 
@@ -76,6 +77,30 @@ def test_a_refused_frame_inside_a_shot_does_not_lose_the_camera(calibrator, hold
     est = tracker.update(edges_of(cam))
     assert est.ok and est.state == after
     assert iou_part(est.homography, cam.homography, SIZE, RECT) > 0.97
+
+
+def test_a_tracked_pose_survives_clutter_that_refuses_a_single_frame(calibrator):
+    """The far touchline lost against the boards and a long board edge below it: a single
+    frame is refused (wrong lines?), the same frame inside a tracked shot is not."""
+    from sportscal_core.pipeline import WRONG_LINES
+    cams = [operator_camera(i) for i in range(5)]
+    edges = edges_of(cams[-1])
+    a, b = np.round(cams[-1].project(np.array([[0.0, TEMPLATE.width],
+                                               [TEMPLATE.length, TEMPLATE.width]])))
+    a, b = tuple(int(v) for v in a), tuple(int(v) for v in b)
+    cv2.line(edges, a, b, 0, 16)                                    # far touchline gone
+    shift = np.array([0, 45])                                       # a board edge below it
+    p0, p1 = np.array(a) + shift, np.array(b) + shift
+    at = [p0 + (x - p0[0]) / (p1[0] - p0[0]) * (p1 - p0) for x in (950, 1250)]
+    cv2.line(edges, tuple(int(v) for v in at[0]), tuple(int(v) for v in at[1]), 255, 4)
+    single = calibrator.calibrate(edges)
+    assert not single.ok and single.reason == WRONG_LINES
+    tracker = Tracker(calibrator)
+    for cam in cams[:-1]:
+        assert tracker.update(edges_of(cam)).ok
+    est = tracker.update(edges)
+    assert est.ok and est.state == TRACKING
+    assert iou_part(est.homography, cams[-1].homography, SIZE, RECT) > 0.97
 
 
 def test_cut_to_another_view_relocalises_in_the_same_frame(calibrator):
