@@ -23,7 +23,7 @@ import numpy as np
 from .camera import apply_homography, front_of_camera
 from .fields import FieldTemplate
 
-__all__ = ["ImageSupport", "RidgeImage", "image_support"]
+__all__ = ["ImageSupport", "RidgeImage", "frame_support", "image_support"]
 
 _REF_WIDTH = 1280.0
 _SPACING_M = 0.5
@@ -43,13 +43,15 @@ class ImageSupport:
 class RidgeImage:
     """Second derivatives of the smoothed luminance of one BGR frame (computed once)."""
 
-    def __init__(self, image_bgr: np.ndarray, sigma_px: float | None = None) -> None:
-        if image_bgr.ndim != 3 or image_bgr.shape[2] != 3:
-            raise ValueError(f"need a BGR (h, w, 3) frame, got shape {image_bgr.shape}")
-        h, w = image_bgr.shape[:2]
+    def __init__(self, image: np.ndarray, sigma_px: float | None = None) -> None:
+        """``image``: BGR (h, w, 3) or mono (h, w) uint8."""
+        if not (image.ndim == 2 or (image.ndim == 3 and image.shape[2] == 3)):
+            raise ValueError(f"need a BGR (h, w, 3) or mono (h, w) frame, got {image.shape}")
+        h, w = image.shape[:2]
         self.size = (w, h)
         self.sigma = float(sigma_px or max(0.8, 1.5 * w / _REF_WIDTH))
-        lum = cv2.cvtColor(image_bgr, cv2.COLOR_BGR2GRAY).astype(np.float32)
+        lum = (image if image.ndim == 2 else cv2.cvtColor(image, cv2.COLOR_BGR2GRAY)
+               ).astype(np.float32)
         lum = cv2.GaussianBlur(lum, (0, 0), self.sigma)
         s2 = self.sigma ** 2  # scale-normalised: grey levels whatever the smoothing
         self.dxx = cv2.Sobel(lum, cv2.CV_32F, 2, 0, ksize=3) * s2
@@ -103,3 +105,16 @@ def image_support(ridges: RidgeImage, h_field_to_image: np.ndarray, template: Fi
     across, along = ridges.across_along(xy, tangent)
     on = (-across > min_ridge) & (-across > 2.0 * np.abs(along))
     return ImageSupport(float(on.mean()), int(len(xy)))
+
+
+def frame_support(image: np.ndarray, h_field_to_image: np.ndarray,
+                  template: FieldTemplate, max_width: int = 960) -> float:
+    """:func:`image_support` of a frame (BGR or mono, the pixels ``h_field_to_image`` maps
+    to), checked on a copy at most ``max_width`` px wide (a few ms at 1280x720)."""
+    w = image.shape[1]
+    s = min(1.0, max_width / w)
+    if s < 1.0:
+        image = cv2.resize(image, (round(w * s), round(image.shape[0] * s)),
+                           interpolation=cv2.INTER_AREA)
+    h = np.diag([s, s, 1.0]) @ h_field_to_image
+    return image_support(RidgeImage(image), h, template).support

@@ -24,6 +24,7 @@ from .detect import MarkingDetector
 from .engine import render_edges
 from .features import EdgeFeature
 from .fields import FieldTemplate
+from .image_support import frame_support
 from .prior import VenuePrior
 from .refine import (RELOCALISE_TIGHT_PX, Alignment, DistancePyramid, RefineConfig, observe,
                      refine)
@@ -44,6 +45,7 @@ deg; WorldCup: the two answers above 2 deg score 0.04 and 0.78)."""
 AMBIGUOUS = "too few markings in view (ambiguous)"
 """Reason of a frame whose markings in view do not determine a camera on their own."""
 WRONG_LINES = "markings matched to the wrong lines"
+NOT_IN_IMAGE = "the picture does not show these markings (image check)"
 """Reason of a pose with a long marking unobserved and a long observed stretch unexplained."""
 
 
@@ -57,6 +59,12 @@ class CalibratorConfig:
     """Below this confidence the frame is not calibrated (``ok`` false)."""
     refine: RefineConfig = field(
         default_factory=lambda: RefineConfig(tight_truncation_px=RELOCALISE_TIGHT_PX))
+    min_image_support: float = 0.2
+    """Where the frame itself is at hand (``calibrate_frame``, tracking with ``image``), a
+    trusted pose needs at least this share of its template points on a thin bright ridge of
+    the picture (:func:`~sportscal_core.image_support.image_support`, which does not use the
+    detector's edges); 0: no image check. Right poses on the real-footage dev part score a
+    median of 0.5, the same poses 2 m off 0.05 (95th percentile 0.14)."""
     line_hypotheses: str = "untrusted"
     """When cameras from the edge image's straight lines are refined as well: ``never``,
     ``untrusted`` (after the retrieval and the fallback gave no trusted answer) or
@@ -248,11 +256,28 @@ class Calibrator:
         return self.estimate(best, timing, "relocalising")
 
     def calibrate_frame(self, image: np.ndarray) -> CameraEstimate:
-        """Detect the markings of a frame ((h, w, 3) BGR or (h, w) mono uint8), then calibrate."""
+        """Detect the markings of a frame ((h, w, 3) BGR or (h, w) mono uint8), calibrate,
+        and check a trusted pose against the picture (:meth:`check_image`)."""
         if self.detector is None:
             raise ValueError("this calibrator has no marking detector: give edge images")
         detection = self.detector.detect(image)
-        return with_detect_time(self.calibrate(detection.edges), detection)
+        est = self.check_image(self.calibrate(detection.edges), image)
+        return with_detect_time(est, detection)
+
+    def check_image(self, est: CameraEstimate, image: np.ndarray) -> CameraEstimate:
+        """``est``, refused (:data:`NOT_IN_IMAGE`) when it is trusted but the frame (BGR or
+        mono, the size the pose refers to) shows too few of its markings
+        (``config.min_image_support``); the check's ms are added as ``timing_ms["image"]``."""
+        if not est.ok or self.config.min_image_support <= 0:
+            return est
+        t0 = time.perf_counter()
+        support = frame_support(image, est.homography, self.template)
+        ms = 1e3 * (time.perf_counter() - t0)
+        timing = {**est.timing_ms, "image": ms,
+                  "total": est.timing_ms.get("total", 0.0) + ms}
+        if support >= self.config.min_image_support:
+            return replace(est, timing_ms=timing)
+        return replace(est, ok=False, reason=NOT_IN_IMAGE, timing_ms=timing)
 
 
 def with_detect_time(estimate: CameraEstimate, detection) -> CameraEstimate:

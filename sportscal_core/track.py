@@ -126,8 +126,10 @@ class Tracker:
         d = np.linalg.norm(np.array(self.centers) - center, axis=1)
         return self.centers[int(d.argmin())] if d.min() < self.config.same_camera_m else None
 
-    def update(self, edges: np.ndarray) -> CameraEstimate:
-        """Calibrate the next edge image of the stream."""
+    def update(self, edges: np.ndarray, image: np.ndarray | None = None) -> CameraEstimate:
+        """Calibrate the next edge image of the stream; with the frame itself (``image``, BGR
+        or mono at the edges' size) a trusted pose is also checked against the picture
+        (:meth:`Calibrator.check_image`)."""
         cal = self.calibrator
         t0 = time.perf_counter()
         cal.check_edges(edges)
@@ -149,6 +151,8 @@ class Tracker:
                     and est.confidence >= cal.config.confidence_threshold
                     and abs(a.camera.horizon_roll) <= cal.max_roll):
                 est = replace(est, ok=True, reason="")
+            if est.ok and image is not None:
+                est = cal.check_image(est, image)
             if est.ok:
                 return self._accept(est)
             t1 = t2
@@ -162,6 +166,8 @@ class Tracker:
         timing.update(retrieve=retrieve_ms, refine=1e3 * (t2 - t1) - retrieve_ms,
                       total=1e3 * (t2 - t0))
         est = cal.estimate(a, timing, RELOCALISING)
+        if est.ok and image is not None:
+            est = cal.check_image(est, image)
         if est.ok:
             return self._accept(est)
         self._miss()

@@ -179,3 +179,20 @@ def test_bench_footage_on_a_clip(tiny_clip, capsys, tmp_path):
     assert sheet is not None and sheet.shape[1] == 3 * 640
     rows = (tmp_path / "sheets" / "dev_pan.avi.jsonl").read_text().splitlines()
     assert len(rows) == 12 and all(k in rows[0] for k in ("\"ok\"", "\"support\""))
+
+
+def test_trust_looks_at_the_picture(tiny_clip):
+    """A trusted pose the frame does not show (2 m off) is refused by the image check; the
+    right one keeps its trust."""
+    from sportscal_core.database import FeatureDatabase
+    from sportscal_core.pipeline import NOT_IN_IMAGE, Calibrator, CameraEstimate
+    db = FeatureDatabase.load(tiny_clip / "db.npz")
+    cal = Calibrator(db, db.load_feature(), SOCCER)
+    cam = load_prior("worldcup").sample(1, seed=4)[0]
+    frame = painted_frame(cam.homography)
+    off = cam.homography @ np.array([[1, 0, 2.0], [0, 1, 1.0], [0, 0, 1]])
+    for h, ok in ((cam.homography, True), (off, False)):
+        est = cal.check_image(CameraEstimate(True, "", 0.9, h, cam, timing_ms={"total": 1.0}),
+                              frame)
+        assert est.ok is ok and est.reason == ("" if ok else NOT_IN_IMAGE)
+        assert est.timing_ms["total"] > 1.0 and "image" in est.timing_ms

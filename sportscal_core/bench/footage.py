@@ -172,7 +172,8 @@ def _run_source(src: BenchSource, cal, args: argparse.Namespace, split: str) -> 
         try:
             det = cal.detector.detect(fr.image)
             t1 = time.perf_counter()
-            est = tracker.update(det.edges) if tracker else cal.calibrate(det.edges)
+            est = (tracker.update(det.edges, fr.image) if tracker
+                   else cal.check_image(cal.calibrate(det.edges), fr.image))
         except ValueError as exc:
             results.append(FrameResult(fr.name, False, "refused", str(exc), 0.0, 0.0, 0.0))
             continue

@@ -131,7 +131,7 @@ def _run_sequence(setup: CalibratorSetup, paths: list[str], edges: bool, out) ->
                     est = tracker.update(img)
                 else:
                     detection = cal.detector.detect(img)
-                    est = with_detect_time(tracker.update(detection.edges), detection)
+                    est = with_detect_time(tracker.update(detection.edges, img), detection)
                 r = estimate_to_json(name, cal.sport, est)
             except ValueError as exc:
                 r = {"image": name, "ok": False, "sport": cal.sport, "reason": str(exc)}
