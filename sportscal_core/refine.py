@@ -470,7 +470,8 @@ def refine(levels: Sequence[DistanceLevel], template: FieldTemplate,
     res = prob.align(m)
     precision, recall, n_vis, structure = prob.quality(res)
     missing = prob.missing_line(res, m[0])
-    unexplained = (_unexplained_stretch(level, template, m[0], config)
+    unexplained = (_unexplained_stretch(level, template, m[0], config,
+                                        _net_outline(cam, template, level.scale))
                    if missing >= config.missing_line_px else 0.0)
     h = np.linalg.inv(s) @ m[0]
     return Alignment(h / np.linalg.norm(h), cam, float(precision[0]), float(recall[0]),
@@ -479,15 +480,32 @@ def refine(levels: Sequence[DistanceLevel], template: FieldTemplate,
                                        and unexplained >= config.unexplained_px))
 
 
+def _net_outline(cam: PTZCamera, template: FieldTemplate, scale: float) -> np.ndarray | None:
+    """(4, 2) int32 pixels of the level (full-resolution px times ``scale``) outlining the net
+    as ``cam`` sees it, or None (no net, or a post behind the camera)."""
+    corners = template.net_corners()
+    if corners is None:
+        return None
+    q = corners @ cam.P[:, :3].T + cam.P[:, 3]
+    if not (q[:, 2] > 0).all():
+        return None
+    return np.round(q[:, :2] / q[:, 2:3] * scale).astype(np.int32)
+
+
 def _unexplained_stretch(level: DistanceLevel, template: FieldTemplate, m: np.ndarray,
-                         config: RefineConfig) -> float:
+                         config: RefineConfig, net: np.ndarray | None = None) -> float:
     """Longest connected stretch (bounding-box diagonal, px at 1280 wide) of observed edge
     pixels farther than ``config.unexplained_tol_px`` from every marking of the template
-    under the level homography ``m``."""
+    under the level homography ``m``, not counting those on the net (``net``: its outline in
+    level pixels, from :func:`_net_outline`)."""
     w, h = level.size
     to_1280 = 1280.0 / w
     model = render_edges(m, template, (w, h), line_width_px=1.0, antialias=False)
     far = truncated_distance(model, 255.0) > config.unexplained_tol_px / to_1280
+    if net is not None:
+        tol = max(1, int(np.ceil(config.unexplained_tol_px / to_1280)))
+        cv2.fillConvexPoly(far.view(np.uint8), net, 0)
+        cv2.polylines(far.view(np.uint8), [net], True, 0, 2 * tol)
     lit = np.zeros((h, w), np.uint8)
     xy = np.floor(level.edge_px[:, :2]).astype(np.int64)
     lit[xy[:, 1], xy[:, 0]] = 1

@@ -50,7 +50,9 @@ class FieldTemplate:
     ``polylines[i]`` is a (K, 2) float64 array (arcs sampled finely, straight lines as their two
     endpoints, circles closed by repeating the first point); ``line_widths[i]`` its painted width
     in metres; ``surface`` the (M, 2) closed outline (first point not repeated) of the playing
-    surface (grass, floor, ice), counter-clockwise.
+    surface (grass, floor, ice), counter-clockwise; ``net`` (tennis, volleyball) the net over
+    X = length / 2 as (height at the posts, posts' distance outside the sidelines), metres:
+    not a marking, but the long line across a camera's picture that no marking explains.
     """
 
     sport: str
@@ -59,6 +61,16 @@ class FieldTemplate:
     polylines: tuple[np.ndarray, ...]
     line_widths: np.ndarray
     surface: np.ndarray
+    net: tuple[float, float] | None = None
+
+    def net_corners(self) -> np.ndarray | None:
+        """(4, 3) field points (m) of the net's outline: post feet, then post tops; None
+        without a net."""
+        if self.net is None:
+            return None
+        height, out = self.net
+        x, y0, y1 = self.length / 2.0, -out, self.width + out
+        return np.array([[x, y0, 0.0], [x, y1, 0.0], [x, y1, height], [x, y0, height]])
 
     def segments(self) -> np.ndarray:
         """(S, 2, 2) every consecutive point pair of every polyline, field metres."""
@@ -202,6 +214,12 @@ def _check_spec(spec: Any, sport: str) -> dict:
         p["line_width_m"] = _num(m.get("line_width_m", out["line_width_m"]), f"{where}.line_width_m", positive=True)
         prims.append(p)
     out["markings"] = prims
+    net = spec.get("net")
+    if net is not None:
+        if not isinstance(net, dict):
+            raise _SpecError("net: expected an object")
+        out["net"] = (_num(net.get("height_m"), "net.height_m", positive=True),
+                      _num(net.get("posts_outside_m"), "net.posts_outside_m", nonneg=True))
     return out
 
 
@@ -250,4 +268,5 @@ def _build(sport: str, L: float, W: float) -> FieldTemplate:
         raise ValueError(f"{sport}: {L} x {W} m is too small for its {s['corner_radius_m']} m surface corners")
     surface = _rounded_rect(-me, -ms, L + me, W + ms, s["corner_radius_m"])
     return FieldTemplate(sport=sport, length=L, width=W, polylines=tuple(polylines),
-                         line_widths=_ro(np.array(widths)), surface=_ro(surface))
+                         line_widths=_ro(np.array(widths)), surface=_ro(surface),
+                         net=spec.get("net"))
