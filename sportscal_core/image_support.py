@@ -81,12 +81,14 @@ def _template_samples(template: FieldTemplate) -> tuple[np.ndarray, np.ndarray]:
 
 
 def image_support(ridges: RidgeImage, h_field_to_image: np.ndarray, template: FieldTemplate,
-                  min_ridge: float = 2.0) -> ImageSupport:
+                  min_ridge: float = 2.0,
+                  region: tuple[float, float, float, float] | None = None) -> ImageSupport:
     """Share of the template's in-view points on a bright thin ridge of the frame.
 
     A point passes when the luminance curves down across the projected marking by more than
     ``min_ridge`` grey levels (scale-normalised second derivative) and more than twice as much
-    as along it.
+    as along it. ``region`` (x0, y0, x1, y1) px: only points inside it count (default: the
+    whole image).
     """
     pts, dirs = _template_samples(template)
     ahead = front_of_camera(h_field_to_image, pts) & front_of_camera(h_field_to_image,
@@ -94,10 +96,10 @@ def image_support(ridges: RidgeImage, h_field_to_image: np.ndarray, template: Fi
     pts, dirs = pts[ahead], dirs[ahead]
     xy = apply_homography(h_field_to_image, pts)
     step = apply_homography(h_field_to_image, pts + 0.1 * dirs) - xy
-    w, h = ridges.size
+    x0, y0, x1, y1 = region if region is not None else (0, 0, *ridges.size)
     m = _EDGE_MARGIN_PX
-    ok = (np.isfinite(xy).all(axis=1) & (xy[:, 0] >= m) & (xy[:, 0] < w - m)
-          & (xy[:, 1] >= m) & (xy[:, 1] < h - m))
+    ok = (np.isfinite(xy).all(axis=1) & (xy[:, 0] >= x0 + m) & (xy[:, 0] < x1 - m)
+          & (xy[:, 1] >= y0 + m) & (xy[:, 1] < y1 - m))
     xy, step = xy[ok], step[ok]
     if len(xy) == 0:
         return ImageSupport(0.0, 0)
@@ -108,13 +110,16 @@ def image_support(ridges: RidgeImage, h_field_to_image: np.ndarray, template: Fi
 
 
 def frame_support(image: np.ndarray, h_field_to_image: np.ndarray,
-                  template: FieldTemplate, max_width: int = 960) -> float:
+                  template: FieldTemplate, max_width: int = 960,
+                  region: tuple[int, int, int, int] | None = None) -> float:
     """:func:`image_support` of a frame (BGR or mono, the pixels ``h_field_to_image`` maps
-    to), checked on a copy at most ``max_width`` px wide (a few ms at 1280x720)."""
+    to; ``region`` in those pixels), checked on a copy at most ``max_width`` px wide (a few ms
+    at 1280x720)."""
     w = image.shape[1]
     s = min(1.0, max_width / w)
     if s < 1.0:
         image = cv2.resize(image, (round(w * s), round(image.shape[0] * s)),
                            interpolation=cv2.INTER_AREA)
     h = np.diag([s, s, 1.0]) @ h_field_to_image
-    return image_support(RidgeImage(image), h, template).support
+    scaled = None if region is None else tuple(v * s for v in region)
+    return image_support(RidgeImage(image), h, template, region=scaled).support

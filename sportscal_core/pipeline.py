@@ -20,11 +20,12 @@ import numpy as np
 from .camera import CameraBatch, PTZCamera
 from .candidates import CandidateSource, LineHypothesisSource, RetrievalSource
 from .database import FeatureDatabase
-from .detect import MarkingDetector
+from .detect import MAX_SIDE, MIN_HEIGHT, MIN_WIDTH, MarkingDetector
 from .engine import render_edges
 from .features import EdgeFeature
 from .fields import FieldTemplate
 from .image_support import frame_support
+from .letterbox import ASPECT_TOLERANCE, Letterbox
 from .prior import VenuePrior
 from .refine import (RELOCALISE_TIGHT_PX, Alignment, DistancePyramid, RefineConfig, observe,
                      refine)
@@ -161,15 +162,25 @@ class Calibrator:
         return self.database.camera_batch(idx[0]).scaled(image_size)
 
     def check_edges(self, edges: np.ndarray) -> None:
-        """Raise ValueError for input that is not an edge image of the database's aspect."""
+        """Raise ValueError for input that is not an edge image: 2-D uint8, 64 x 36 to
+        8192 px a side (the detectors' limits), and, once letterboxed (:meth:`letterbox`),
+        of the database's aspect."""
+        self._check_shape(edges)
+        h, w = edges.shape
+        db_w, db_h = self.database.image_size
+        if abs(w / h - db_w / db_h) > ASPECT_TOLERANCE * db_w / db_h:
+            raise ValueError(f"edge image {w}x{h} has another aspect ratio than the "
+                             f"database ({db_w}x{db_h}); letterbox it (Calibrator.letterbox)")
+
+    @staticmethod
+    def _check_shape(edges: np.ndarray) -> None:
         if edges.ndim != 2 or edges.dtype != np.uint8 or edges.size == 0:
             raise ValueError(f"edge image must be a non-empty 2-D uint8 array, got "
                              f"{edges.dtype} {edges.shape}")
         h, w = edges.shape
-        db_w, db_h = self.database.image_size
-        if abs(w / h - db_w / db_h) > 0.01 * db_w / db_h:
-            raise ValueError(f"edge image {w}x{h} has another aspect ratio than the "
-                             f"database ({db_w}x{db_h})")
+        if w < MIN_WIDTH or h < MIN_HEIGHT or max(w, h) > MAX_SIDE:
+            raise ValueError(f"edge image {w}x{h} is outside {MIN_WIDTH}x{MIN_HEIGHT} .. "
+                             f"{MAX_SIDE} px a side")
 
     @staticmethod
     def has_markings(levels: DistancePyramid) -> bool:
@@ -238,10 +249,24 @@ class Calibrator:
             return None, 1e3 * (t1 - t0)
         return refine(levels, self.template, cams, self.refine_config), 1e3 * (t1 - t0)
 
+    def letterbox(self, size: tuple[int, int]) -> Letterbox | None:
+        """The black bars that bring a (w, h) frame to the database's aspect (None: none
+        needed)."""
+        w, h = self.database.image_size
+        return Letterbox.fit(size, w / h)
+
+    def letterboxed(self, edges: np.ndarray) -> Letterbox | None:
+        """:meth:`letterbox` of an edge image (ValueError if it is no edge image at all)."""
+        self._check_shape(edges)
+        return self.letterbox(edges.shape[::-1])
+
     def calibrate(self, edges: np.ndarray) -> CameraEstimate:
-        """Calibrate one edge image (uint8, white markings on black, any size of the
-        database's aspect ratio)."""
+        """Calibrate one edge image (uint8, white markings on black, any size; another aspect
+        ratio than the database's is calibrated inside black bars, :mod:`letterbox`)."""
         t0 = time.perf_counter()
+        box = self.letterboxed(edges)
+        if box is not None:
+            return box.unpad(self.calibrate(box.pad(edges)))
         self.check_edges(edges)
         levels = observe(edges, self.config.refine)
         if not self.has_markings(levels):
@@ -264,14 +289,16 @@ class Calibrator:
         est = self.check_image(self.calibrate(detection.edges), image)
         return with_detect_time(est, detection)
 
-    def check_image(self, est: CameraEstimate, image: np.ndarray) -> CameraEstimate:
+    def check_image(self, est: CameraEstimate, image: np.ndarray,
+                    region: tuple[int, int, int, int] | None = None) -> CameraEstimate:
         """``est``, refused (:data:`NOT_IN_IMAGE`) when it is trusted but the frame (BGR or
         mono, the size the pose refers to) shows too few of its markings
-        (``config.min_image_support``); the check's ms are added as ``timing_ms["image"]``."""
+        (``config.min_image_support``; only inside ``region`` (x0, y0, x1, y1) px when given:
+        a letterboxed frame's picture); the check's ms are added as ``timing_ms["image"]``."""
         if not est.ok or self.config.min_image_support <= 0:
             return est
         t0 = time.perf_counter()
-        support = frame_support(image, est.homography, self.template)
+        support = frame_support(image, est.homography, self.template, region=region)
         ms = 1e3 * (time.perf_counter() - t0)
         timing = {**est.timing_ms, "image": ms,
                   "total": est.timing_ms.get("total", 0.0) + ms}

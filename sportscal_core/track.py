@@ -129,7 +129,16 @@ class Tracker:
     def update(self, edges: np.ndarray, image: np.ndarray | None = None) -> CameraEstimate:
         """Calibrate the next edge image of the stream; with the frame itself (``image``, BGR
         or mono at the edges' size) a trusted pose is also checked against the picture
-        (:meth:`Calibrator.check_image`)."""
+        (:meth:`Calibrator.check_image`). Another aspect than the database's is tracked
+        inside black bars (:mod:`letterbox`)."""
+        box = self.calibrator.letterboxed(edges)
+        if box is None:
+            return self._update(edges, image)
+        padded = None if image is None else box.pad(image)
+        return box.unpad(self._update(box.pad(edges), padded, box.region))
+
+    def _update(self, edges: np.ndarray, image: np.ndarray | None,
+                region: tuple[int, int, int, int] | None = None) -> CameraEstimate:
         cal = self.calibrator
         t0 = time.perf_counter()
         cal.check_edges(edges)
@@ -152,7 +161,7 @@ class Tracker:
                     and abs(a.camera.horizon_roll) <= cal.max_roll):
                 est = replace(est, ok=True, reason="")
             if est.ok and image is not None:
-                est = cal.check_image(est, image)
+                est = cal.check_image(est, image, region)
             if est.ok:
                 return self._accept(est)
             t1 = t2
@@ -167,7 +176,7 @@ class Tracker:
                       total=1e3 * (t2 - t0))
         est = cal.estimate(a, timing, RELOCALISING)
         if est.ok and image is not None:
-            est = cal.check_image(est, image)
+            est = cal.check_image(est, image, region)
         if est.ok:
             return self._accept(est)
         self._miss()

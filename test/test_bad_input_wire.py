@@ -95,7 +95,7 @@ def test_bad_raw_images_and_noise_frames(ros_env, tmp_path, hog_db):
         # the calibrator refuses bad edge images too
         _send(probe, edge_pub, [
             _header(array_to_image(frame, "bgr8"), 30),                           # not mono8
-            _header(array_to_image(np.zeros((300, 300), np.uint8), "mono8"), 31),  # aspect
+            _header(array_to_image(np.zeros((30, 40), np.uint8), "mono8"), 31),  # too small
         ])
         time.sleep(1.2)  # one more diagnostics period
         assert det.alive() and cal.alive(), det.output() + cal.output()
