@@ -190,44 +190,58 @@ class Calibrator:
 
     def relocalise(self, edges: np.ndarray, levels: DistancePyramid
                    ) -> tuple[Alignment, float]:
-        """Retrieve candidates and refine them; while the answer is not trusted, also those
-        of the fallback, then the line hypotheses (``config.line_hypotheses`` untrusted),
-        keeping the better (trusted first, then confidence). Returns the alignment and the
-        ms spent proposing candidates."""
-        best, retrieve_ms = self._search(edges, levels)
-        searches = [] if self.fallback is None else [self.fallback._search]
-        if self.config.line_hypotheses == "untrusted":
-            searches.append(self._line_search)
+        """Retrieve candidates and refine them; while the answer is not trusted, refine the
+        fallback's, then the line hypotheses (``config.line_hypotheses`` ``untrusted``;
+        ``always``: they join the retrieved candidates of both searches), keeping the
+        better answer (trusted first, then confidence). Returns the alignment and the ms
+        spent proposing candidates.
+
+        Refining the line hypotheses with the fallback's candidates in one search costs a
+        third less on untrusted frames but picks worse (WorldCup edges with issue 15's
+        corruption: IoU_part 79.8 against 82.5): the refinement ranks by cost, this by
+        confidence."""
+        mode = self.config.line_hypotheses
+        lines, ms = self._line_candidates(levels) if mode == "always" else (None, 0.0)
+        best, retrieve_ms = self._search(edges, levels, lines)
+        retrieve_ms += ms
+        searches = [] if self.fallback is None else [
+            lambda: self.fallback._search(edges, levels, lines)]
+        if mode == "untrusted":
+            searches.append(lambda: self._line_search(levels))
         for search in searches:
             if self.judge(best)[0]:
                 break
-            other, other_ms = search(edges, levels)
-            retrieve_ms += other_ms
-            if other is not None and (self.judge(other)[0], confidence_from_alignment(other)) > \
-                    (False, confidence_from_alignment(best)):
+            other, ms = search()
+            retrieve_ms += ms
+            if other is not None and (self.judge(other)[0], confidence_from_alignment(other)
+                                      ) > (False, confidence_from_alignment(best)):
                 best = other
         return best, retrieve_ms
 
-    def _search(self, edges: np.ndarray, levels: DistancePyramid) -> tuple[Alignment, float]:
-        """This database's candidates (with the line hypotheses when they always run),
-        refined: (alignment, ms proposing candidates)."""
-        t0 = time.perf_counter()
-        cams = self.retrieval.propose(levels)
-        if self.config.line_hypotheses == "always":
-            cams = CameraBatch.from_array(np.concatenate(
-                [cams.as_array(), self.lines.propose(levels).as_array()]), cams.image_size)
-        t1 = time.perf_counter()
-        return refine(levels, self.template, cams, self.refine_config), 1e3 * (t1 - t0)
-
-    def _line_search(self, edges: np.ndarray, levels: DistancePyramid
-                     ) -> tuple[Alignment | None, float]:
+    def _line_search(self, levels: DistancePyramid) -> tuple[Alignment | None, float]:
         """The line hypotheses, refined: (alignment, or None without any hypothesis; ms
         proposing them)."""
+        cams, ms = self._line_candidates(levels)
+        if not len(cams):
+            return None, ms
+        return refine(levels, self.template, cams, self.refine_config), ms
+
+    def _line_candidates(self, levels: DistancePyramid) -> tuple[CameraBatch, float]:
+        """The line hypotheses and the ms proposing them."""
         t0 = time.perf_counter()
         cams = self.lines.propose(levels)
+        return cams, 1e3 * (time.perf_counter() - t0)
+
+    def _search(self, edges: np.ndarray, levels: DistancePyramid,
+                extra: CameraBatch | None = None) -> tuple[Alignment, float]:
+        """This database's candidates and ``extra`` ones, refined together: (alignment, ms
+        proposing the database's candidates)."""
+        t0 = time.perf_counter()
+        cams = self.retrieval.propose(levels)
         t1 = time.perf_counter()
-        if not len(cams):
-            return None, 1e3 * (t1 - t0)
+        if extra is not None and len(extra):
+            cams = CameraBatch.from_array(np.concatenate([cams.as_array(), extra.as_array()]),
+                                          cams.image_size)
         return refine(levels, self.template, cams, self.refine_config), 1e3 * (t1 - t0)
 
     def calibrate(self, edges: np.ndarray) -> CameraEstimate:
