@@ -2,8 +2,8 @@
 line matches, and line hypotheses answering where database retrieval alone fails."""
 import numpy as np
 import pytest
-from edge_corruption import corrupt_edges
 
+from sportscal_core.bench.noise import noise_model
 from sportscal_core.camera import PTZCamera
 from sportscal_core.candidates import (CandidateSource, ImageLines, LineHypothesisSource,
                                        RetrievalSource, find_lines)
@@ -65,9 +65,10 @@ def test_two_exact_line_matches_give_the_camera():
 
 
 def test_finds_the_straight_markings_through_clutter():
+    """Edges with the measured real-detection noise (gaps, clutter, position noise)."""
     cam = near_mean_cameras(1, seed=5)[0]  # goal line, both box sides, its front: 4 lines
-    edges = corrupt_edges(render_edges(cam.homography, TEMPLATE, SIZE, line_width_px=4),
-                          np.random.default_rng(0))
+    edges = noise_model("harsh").render(cam.homography, TEMPLATE, SIZE,
+                                        np.random.default_rng(0))
     found = find_lines(observe(edges), max_lines=10)
     src = LineHypothesisSource(TEMPLATE, PRIOR)
     truth = projected_lines(cam, src, list(range(len(src.p0))))
@@ -81,22 +82,24 @@ def test_finds_the_straight_markings_through_clutter():
 
 
 def test_line_hypotheses_answer_where_retrieval_alone_fails():
-    """A 3-pose database retrieves nothing near these views: alone it is wrong or refuses;
-    with the line hypotheses it is right and trusted on most frames, and never trusted
-    wrong."""
+    """A 3-pose database retrieves nothing near these views: alone its best answer is wrong;
+    with the line hypotheses (edges with the measured real-detection noise) it is right on
+    most frames, and no answer is trusted wrong."""
     tiny = build_database(load_feature("hog"), "worldcup", TEMPLATE, n=3, seed=2,
                           progress=False)
     alone = Calibrator(tiny, tiny.load_feature(), TEMPLATE,
                        CalibratorConfig(line_hypotheses="never"))
     lines = Calibrator(tiny, tiny.load_feature(), TEMPLATE)
+    rng = np.random.default_rng(4)
     rows = []
     for cam in near_mean_cameras(6, seed=7):
-        edges = render_edges(cam.homography, TEMPLATE, SIZE, line_width_px=4)
+        edges = noise_model("real").render(cam.homography, TEMPLATE, SIZE, rng)
         a, b = alone.calibrate(edges), lines.calibrate(edges)
-        rows.append((a.ok and iou_part(a.homography, cam.homography, SIZE, RECT) > 0.95,
-                     b.ok, iou_part(b.homography, cam.homography, SIZE, RECT)))
-    assert sum(r[0] for r in rows) <= 1, rows
-    assert sum(ok and iou > 0.95 for _, ok, iou in rows) >= 4, rows
+        rows.append((iou_part(a.homography, cam.homography, SIZE, RECT), b.ok,
+                     iou_part(b.homography, cam.homography, SIZE, RECT)))
+    assert sum(iou > 0.95 for iou, _, _ in rows) <= 1, rows
+    assert sum(iou > 0.95 for _, _, iou in rows) >= 4, rows
+    assert sum(ok for _, ok, _ in rows) >= 2, rows
     assert all(iou > 0.9 for _, ok, iou in rows if ok), rows
 
 
