@@ -106,3 +106,15 @@ def test_line_hypotheses_answer_where_retrieval_alone_fails():
 def test_line_hypotheses_setting_is_checked():
     with pytest.raises(ValueError, match="line_hypotheses"):
         CalibratorConfig(line_hypotheses="sometimes")
+
+
+def test_hypotheses_follow_the_frame_size():
+    """The same view at half the size gives the same angles at half the focal length."""
+    src = LineHypothesisSource(TEMPLATE, PRIOR)
+    cam = PTZCamera(2400.0, np.radians(8.0), np.radians(-11.0), src.centers[1], SIZE,
+                    np.radians(0.1))
+    full = src.hypotheses(projected_lines(cam, src, [1, 4, 6]), SIZE)
+    half = src.hypotheses(projected_lines(cam.scaled((640, 360)), src, [1, 4, 6]), (640, 360))
+    assert len(full) == len(half) > 0
+    np.testing.assert_allclose(half[:, 0], full[:, 0] / 2, rtol=1e-6)
+    np.testing.assert_allclose(half[:, 1:], full[:, 1:], atol=1e-6)

@@ -73,6 +73,8 @@ class LineHypothesisSource:
         self.max_roll = max(abs(r) for r in prior.roll_range) + np.radians(roll_margin_deg)
 
     def propose(self, levels: DistancePyramid) -> CameraBatch:
+        """Up to ``keep`` distinct hypotheses, lowest unrefined coarse-level cost first, for
+        the frame of ``levels`` (any size; the prior's focal range scales with its width)."""
         h, w = levels.edges.shape
         lines = find_lines(levels, self.max_lines)
         cams = self.hypotheses(lines, (w, h))
@@ -119,8 +121,9 @@ class LineHypothesisSource:
             root = np.sqrt(disc)
             u = np.stack([(-qb - root) / (2.0 * qa), (-qb + root) / (2.0 * qa)], axis=-1)
             log_f = -0.5 * np.log(u)                              # (I, T, 2)
-        ok = np.isfinite(log_f) & (log_f >= self.log_f_range[0]) & \
-            (log_f <= self.log_f_range[1])
+        to_prior = self.prior.image_size[0] / size[0]  # the prior's ranges are at its size
+        ok = np.isfinite(log_f) & (log_f + np.log(to_prior) >= self.log_f_range[0]) & \
+            (log_f + np.log(to_prior) <= self.log_f_range[1])
         ii, tt, rr = np.nonzero(ok)
         if not len(ii):
             return np.zeros((0, 7)), np.zeros(0, np.int64)
@@ -144,7 +147,7 @@ class LineHypothesisSource:
             (np.abs(np.arcsin(np.clip(rot[:, 0, 2], -1, 1))) <= self.max_roll)
         segs = np.tile(np.stack([li, lj], 1), (2, 1))
         marks = np.tile(tp, (2, 1))
-        keep[keep] &= self.prior.keeps(cams[keep])
+        keep[keep] &= self.prior.keeps(cams[keep] * np.r_[to_prior, np.ones(6)])
         keep[keep] &= self._on_segments(cams[keep], rot[keep], lines, segs[keep],
                                         marks[keep], size)
         return cams[keep], np.tile(ii, 2)[keep]
