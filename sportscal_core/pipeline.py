@@ -115,18 +115,14 @@ class Calibrator:
                  fallback: "Calibrator | None" = None):
         """``fallback``: a calibrator of the same sport with another feature's database,
         searched as well when this one's answer is not trusted (the better answer is kept)."""
-        self.database, self.feature, self.template, self.config = \
-            database, feature, template, config
+        self.database, self.feature, self.template = database, feature, template
+        self.config = config
         self.detector = detector
         if fallback is not None and fallback.sport != database.sport:
             raise ValueError(f"fallback database is for {fallback.sport}, not "
                              f"{database.sport}")
         self.fallback = fallback
         self.sport = database.sport
-        self.retrieval = RetrievalSource(database, feature, config.top_k)
-        self.lines: CandidateSource | None = None if config.line_hypotheses == "never" else \
-            LineHypothesisSource(template, VenuePrior.from_dict(database.prior, "database"),
-                                 config.refine)
         self._cameras = database.camera_batch()
         # a database whose poses share one centre gets the single-centre schedule
         one_center = np.ptp(self._cameras.center, axis=0).max() < 1e-6
@@ -136,6 +132,21 @@ class Calibrator:
         roll_deg = database.prior.get("roll_deg", (-0.5, 0.5))
         self.max_roll = float(np.radians(max(abs(float(r)) for r in roll_deg) + ROLL_MARGIN_DEG))
         """Largest |horizon roll| (rad) of a trusted pose."""
+
+    @property
+    def config(self) -> CalibratorConfig:
+        """Search and trust settings; setting them (e.g. a ROS parameter changed at run
+        time) sets up the candidate sources again."""
+        return self._config
+
+    @config.setter
+    def config(self, config: CalibratorConfig) -> None:
+        self._config = config
+        self.retrieval = RetrievalSource(self.database, self.feature, config.top_k)
+        self.lines: CandidateSource | None = None if config.line_hypotheses == "never" else \
+            LineHypothesisSource(self.template,
+                                 VenuePrior.from_dict(self.database.prior, "database"),
+                                 config.refine)
 
     def warm_up(self) -> None:
         """Calibrate one frame rendered from the database's first pose: compiles the
@@ -149,8 +160,7 @@ class Calibrator:
 
     def candidates(self, edges: np.ndarray, image_size: tuple[int, int]) -> CameraBatch:
         """Retrieved cameras (nearest first), scaled to ``image_size``."""
-        idx, _ = self.database.query(self.feature.embed(edges), self.config.top_k)
-        return self.database.camera_batch(idx[0]).scaled(image_size)
+        return self.retrieval.retrieve(edges, image_size)
 
     def check_edges(self, edges: np.ndarray) -> None:
         """Raise ValueError for input that is not an edge image of the database's aspect."""

@@ -118,3 +118,13 @@ def test_hypotheses_follow_the_frame_size():
     assert len(full) == len(half) > 0
     np.testing.assert_allclose(half[:, 0], full[:, 0] / 2, rtol=1e-6)
     np.testing.assert_allclose(half[:, 1:], full[:, 1:], atol=1e-6)
+
+
+def test_changed_settings_reach_the_sources():
+    db = build_database(load_feature("hog"), "worldcup", TEMPLATE, n=20, seed=2,
+                        progress=False)
+    cal = Calibrator(db, db.load_feature(), TEMPLATE, CalibratorConfig(line_hypotheses="never"))
+    edges = render_edges(db.camera_batch()[0].homography, TEMPLATE, SIZE, line_width_px=4)
+    assert len(cal.candidates(edges, SIZE)) == 16 and cal.lines is None
+    cal.config = CalibratorConfig(top_k=5)
+    assert len(cal.candidates(edges, SIZE)) == 5 and cal.lines is not None

@@ -1,7 +1,9 @@
 """Database retrieval as a candidate source: the k nearest poses by edge feature."""
 from __future__ import annotations
 
-from ..camera import CameraBatch
+import numpy as np
+
+from ..camera import CameraBatch, ImageSize
 from ..database import FeatureDatabase
 from ..features import EdgeFeature
 from ..refine import DistancePyramid
@@ -20,6 +22,10 @@ class RetrievalSource:
         """The nearest poses; the feature sees the pyramid's copy of the edges resized once
         to its input size."""
         h, w = levels.edges.shape
-        idx, _ = self.database.query(
-            self.feature.embed(levels.resized(self.feature.input_size)), self.top_k)
-        return self.database.camera_batch(idx[0]).scaled((w, h))
+        return self.retrieve(levels.resized(self.feature.input_size), (w, h))
+
+    def retrieve(self, edges: np.ndarray, image_size: ImageSize) -> CameraBatch:
+        """The nearest poses of an edge image (any size the feature takes), for a frame of
+        ``image_size`` (w, h)."""
+        idx, _ = self.database.query(self.feature.embed(edges), self.top_k)
+        return self.database.camera_batch(idx[0]).scaled(image_size)
