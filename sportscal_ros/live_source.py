@@ -10,7 +10,7 @@ wins), ``--width W`` scales to W px wide. A stream that stops is reopened (``--r
 tries, 1 s apart, logged) before the command gives up with exit status 1; a file that ends
 exits 0. Ctrl-C stops it cleanly.
 
-With the nodes: ``sportscal-bringup --namespace camera --ros-args -p compressed:=true`` in one
+With the nodes: ``sportscal-bringup -p detector:=network`` (namespace /camera) in one
 terminal, ``sportscal-live-source /dev/video0`` in another (msg_docs/match_day.md).
 """
 from __future__ import annotations
