@@ -70,8 +70,8 @@ def test_main_job_on_a_bag_without_ground_truth(ros_env, tmp_path, tmp_path_fact
     assert review.returncode == 0, review.stderr[-3000:]
     r = json.loads((tmp_path / "review" / "summary.json").read_text())
     assert r["frames"] == FRAMES and r["image_topic"] == "/stadium/cam3/compressed"
-    assert abs(r["processed"] - s["processed"]) <= 2
-    assert abs(r["calibrated"] - s["calibrated"]) <= 2
+    # the recorder matched the outputs before playback: it kept every one of them
+    assert (r["processed"], r["calibrated"]) == (s["processed"], s["calibrated"])
     assert _video_frames(tmp_path / "review" / "overlay.mp4") == FRAMES
 
 

@@ -48,6 +48,20 @@ def _wait_ready(collector, nodes: processes.Nodes, topic: ImageTopic, readers: i
     return False
 
 
+def _wait_recorder(collector, recorder, timeout_s: float) -> bool:
+    """Until the recorder reads the calibrator's outputs (besides this job's own reader), so
+    that it keeps the first frames' outputs too. (It subscribes the camera topic once the
+    player publishes it; the player waits for that.)"""
+    outputs = [f"{processes.NAMESPACE}/{name}" for name in ("calibration_status",
+                                                              "camera_pose", "camera_info")]
+    deadline = time.monotonic() + timeout_s
+    while time.monotonic() < deadline and recorder.poll() is None:
+        if all(collector.subscribers(t) >= 2 for t in outputs):
+            return True
+        time.sleep(STARTUP_POLL_S)
+    return False
+
+
 def _drain(collector) -> None:
     """Until the calibrator has been quiet for DRAIN_QUIET_S (at most DRAIN_MAX_S)."""
     t_end = time.monotonic()
@@ -79,6 +93,9 @@ def run_nodes(args, setup: JobSetup, bag: Path, topic: ImageTopic, span_s: float
             return None, {}, 1
         if args.record:
             recorder = processes.start_recorder(Path(args.record), topic, out / "record.log")
+            if not _wait_recorder(collector, recorder, args.startup_timeout):
+                log(f"error: the recorder did not subscribe (see {out / 'record.log'})")
+                return None, {}, 1
         t_play = time.monotonic()
         if processes.play(bag, topic, args.rate, loops, readers,
                           60 + loops * span_s / args.rate) != 0:
