@@ -172,22 +172,23 @@ def test_live_source_that_cannot_open_is_one_line(tmp_path):
 
 def test_set_up_precedence(tmp_path, monkeypatch):
     """--detector > a given parameter file's detector > the sport's default detector."""
-    from sportscal_ros.main_job.job_setup import default_detector, resolve
+    from sportscal_core.detect import default_detector
+    from sportscal_ros.main_job.job_setup import resolve
     monkeypatch.delenv("SPORTSCAL_DATABASE", raising=False)
     db = tmp_path / "db.npz"
     db.write_bytes(b"")  # only its existence is checked here; the calibrator loads it
-    assert default_detector("soccer") == "network"
+    assert default_detector("soccer") == "classical"
     assert default_detector("volleyball") == "network-volleyball"
     assert default_detector("basketball") == "classical"
     s = resolve(None, None, None, str(db), None)  # config/sportscal.yaml: soccer
-    assert (s.sport, s.detector, s.database) == ("soccer", "network", str(db.resolve()))
+    assert (s.sport, s.detector, s.database) == ("soccer", "classical", str(db.resolve()))
     assert resolve(None, "volleyball", None, str(db), None).detector == "network-volleyball"
     assert resolve(None, None, "classical", str(db), None).detector == "classical"
     params = tmp_path / "p.yaml"
-    params.write_text("/**:\n  ros__parameters:\n    detector: classical\n    sport: tennis\n")
+    params.write_text("/**:\n  ros__parameters:\n    detector: network\n    sport: tennis\n")
     s = resolve(str(params), None, None, str(db), None)
-    assert (s.sport, s.detector) == ("tennis", "classical")
-    assert resolve(str(params), None, "network", str(db), None).detector == "network"
+    assert (s.sport, s.detector) == ("tennis", "network")
+    assert resolve(str(params), None, "classical", str(db), None).detector == "classical"
     assert "sport:=tennis" in " ".join(s.calibrator_args())
     with pytest.raises(SystemExit, match="no such database"):
         resolve(None, None, None, str(tmp_path / "nope.npz"), None)

@@ -31,6 +31,8 @@ __all__ = [
     "load_detector",
     "register_detector",
     "register_network_weights",
+    "DEFAULT_DETECTOR",
+    "default_detector",
     "validate_image",
 ]
 
@@ -71,6 +73,23 @@ def register_detector(name: str, factory: Callable[..., MarkingDetector]) -> Non
 def available_detectors() -> tuple[str, ...]:
     """Registered detector names, sorted."""
     return tuple(sorted(_FACTORIES))
+
+
+DEFAULT_DETECTOR = {"soccer": "classical", "tennis": "classical", "basketball": "classical",
+                    "ice_hockey": "classical", "volleyball": "network-volleyball"}
+"""Each sport's marking detector, chosen on real footage (``sportscal bench footage``, dev
+part): the classical detector adapts to any surface colour and runs in a few ms; on the 111
+labelled Premier League dev stills it finds the true markings at 4 px with precision 0.70 /
+recall 0.76 against the soccer network's 0.74 / 0.74 at over 10x the time, and it calibrates
+the two WorldCup frames to IoU_part 97.1 / 98.8 % (network 97.0 / 96.7, frame 17 refused).
+Volleyball keeps its bundled network (chosen on its synthetic bag; no real volleyball clip
+calibrates with either yet)."""
+
+
+def default_detector(sport: str) -> str:
+    """The sport's default marking detector (:data:`DEFAULT_DETECTOR`; ``classical`` for a
+    sport not listed)."""
+    return DEFAULT_DETECTOR.get(sport, "classical")
 
 
 def load_detector(name: str = "classical", **kwargs: object) -> MarkingDetector:

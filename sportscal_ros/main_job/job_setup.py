@@ -2,7 +2,7 @@
 
 Precedence: ``--sport`` > the parameter file's ``sport`` > soccer; ``--detector`` > the
 ``detector`` of a parameter file given with ``--params-file`` > the sport's default detector
-(:func:`default_detector`); ``--database`` / ``$SPORTSCAL_DATABASE`` > the calibrator's default
+(:func:`sportscal_core.detect.default_detector`); ``--database`` / ``$SPORTSCAL_DATABASE`` > the calibrator's default
 database of the sport (built once into the cache here, before the nodes start, so that the
 node does not spend minutes building it while the bag plays).
 """
@@ -16,20 +16,14 @@ from pathlib import Path
 
 import yaml
 
+from sportscal_core.detect import default_detector
+
 REPO = Path(__file__).resolve().parents[2]
 DEFAULT_PARAMS = REPO / "config" / "sportscal.yaml"
 
 
 def log(text: str) -> None:
     print(f"main_job: {text}", flush=True)
-
-
-def default_detector(sport: str) -> str:
-    """The sport's marking detector: its bundled network (``network`` for soccer,
-    ``network-<sport>``) when there is one, else ``classical``."""
-    from sportscal_core.detect import available_detectors
-    name = "network" if sport == "soccer" else f"network-{sport}"
-    return name if name in available_detectors() else "classical"
 
 
 def node_params(params_file: Path) -> dict:
