@@ -43,32 +43,40 @@ def _msg(data: bytes, fmt: str):
     return m
 
 
-def _refusal(msg):
-    """(seconds, peak Python bytes allocated, error text) of compressed_to_array(msg)."""
+def _refusal(msg, runs: int = 20):
+    """(median and slowest seconds, peak Python bytes allocated, error text) of refusing msg
+    with compressed_to_array (timed without tracemalloc, allocation measured once with it)."""
     from sportscal_ros.image_conversion import ImageConversionError, compressed_to_array
+    times = []
+    for _ in range(runs):
+        t0 = time.perf_counter()
+        with pytest.raises(ImageConversionError) as err:
+            compressed_to_array(msg)
+        times.append(time.perf_counter() - t0)
     tracemalloc.start()
-    t0 = time.perf_counter()
-    with pytest.raises(ImageConversionError) as err:
+    with pytest.raises(ImageConversionError):
         compressed_to_array(msg)
-    dt = time.perf_counter() - t0
     peak = tracemalloc.get_traced_memory()[1]
     tracemalloc.stop()
-    return dt, peak, str(err.value)
+    return float(np.median(times)), max(times), peak, str(err.value)
 
 
 def test_bombs_are_refused_before_decoding():
     png = _png_bomb(20000)
     jpeg = _jpeg_declaring(60000, 60000)
     assert declared_size(png) == (20000, 20000) and declared_size(jpeg) == (60000, 60000)
-    worst = 0.0
+    medians, slowest = [], 0.0
     for data, fmt in ((png, "png"), (jpeg, "jpeg")):
-        dt, peak, text = _refusal(_msg(data, fmt))
-        worst = max(worst, dt)
+        median, worst, peak, text = _refusal(_msg(data, fmt))
+        medians.append(median)
+        slowest = max(slowest, worst)
         assert "too large" in text and "refused before decoding" in text, text
-        assert dt <= 0.005, dt
+        assert median <= 0.005, median
         assert peak < 100_000, peak  # no pixel buffer (20000^2 = 400 MB)
     print(f"\nbombs refused: PNG {len(png) / 1e3:.0f} kB declaring 20000x20000 and JPEG "
-          f"{len(jpeg) / 1e3:.1f} kB declaring 60000x60000, slowest {worst * 1e3:.3f} ms")
+          f"{len(jpeg) / 1e3:.1f} kB declaring 60000x60000: median "
+          f"{max(medians) * 1e3:.3f} ms, slowest of 20 {slowest * 1e3:.3f} ms, "
+          "no pixel buffer allocated")
     from sportscal_ros.node_common import classify_image_error
     assert classify_image_error(text) == "too_large"
 
