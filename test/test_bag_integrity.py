@@ -203,6 +203,31 @@ def test_play_survives_a_corrupt_chunk(ros_env, tmp_path):
           f"({60 - len(want)} in it)")
 
 
+def test_a_killed_recording_with_a_corrupt_first_chunk_keeps_the_others(tmp_path):
+    """The first chunk of a file without summary also holds the channel definitions; with it
+    damaged, the recording's metadata.yaml snapshot names the channels of the later chunks."""
+    from sportscal_ros.bag.store import BagReader, BagWriter
+    live = tmp_path / "live"
+    writer = BagWriter(live)
+    for k in range(40):
+        t = T0_NS + k * STEP_NS
+        writer.write_msg("/camera/image/compressed", t, _frame(k))
+        writer.write_msg("/p", t, _pose(k))
+    writer.flush()
+    killed = tmp_path / "killed"
+    shutil.copytree(live, killed)  # the files as a SIGKILL would leave them
+    writer.close()
+    mcap = next(killed.glob("*.mcap"))
+    first = _chunk_indexes(live)[0]
+    _corrupt(mcap, first.chunk_start_offset + first.chunk_length // 2)
+    lost = {k for k in range(40) if T0_NS + k * STEP_NS <= first.message_end_time}
+    assert _pose_indexes(killed) == [k for k in range(40) if k not in lost]
+    with BagReader(killed) as r:
+        assert r.tolerant and r.topics["/camera/image/compressed"].count == 40 - len(lost)
+        assert r.topics["/p"].msgtype == "geometry_msgs/msg/PoseStamped"
+        assert any("skipped" in p for p in r.problems)
+
+
 # --------------------------------------------------------------------------- metadata.yaml
 
 

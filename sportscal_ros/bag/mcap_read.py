@@ -99,6 +99,7 @@ class McapFile:
         self._read_summary()
         self.schemas: dict[int, Schema] = dict(self.summary.schemas) if self.summary else {}
         self.channels: dict[int, Channel] = dict(self.summary.channels) if self.summary else {}
+        self._assumed: dict[int, tuple[Channel, Schema]] = {}
         self.chunk_crcs: bool | None = None
         """After :meth:`messages`: whether every chunk read carries a CRC (None: no chunk)."""
         self.compressions: set[str] = {c.compression for c in self.summary.chunk_indexes} \
@@ -171,6 +172,20 @@ class McapFile:
             return f"data-section CRC mismatch (DataEnd says {want:08x}, data gives {crc:08x})"
         return None
 
+    def assume_channels(self, topics: list[tuple[str, str]]) -> None:
+        """Definitions for channels the file no longer defines (MCAP writes a channel's
+        definition into the chunk of its first message, so a damaged first chunk of a file
+        without summary takes them along): ``(topic, type)`` in the order the writer declared
+        them, numbered as :class:`~.mcap_storage.McapStorage` numbers channels (1, 2, ...) and
+        schemas (by first use of each type). Only for files that storage wrote, e.g. listed
+        by a sportscal recording's metadata.yaml snapshot."""
+        schema_ids: dict[str, int] = {}
+        for cid, (topic, msgtype) in enumerate(topics, 1):
+            sid = schema_ids.setdefault(msgtype, len(schema_ids) + 1)
+            self._assumed[cid] = (
+                Channel(id=cid, topic=topic, message_encoding="cdr", schema_id=sid, metadata={}),
+                Schema(id=sid, name=msgtype, encoding="ros2msg", data=b""))
+
     # ------------------------------------------------------------------ messages
     def messages(self, on_damage: Callable[[ChunkDamage], None]) -> Iterator[McapMessage]:
         """Every readable message; each skipped chunk (or the cut) goes to ``on_damage``."""
@@ -229,6 +244,10 @@ class McapFile:
                 self.channels.setdefault(rec.id, rec)
             elif isinstance(rec, Message):
                 channel = self.channels.get(rec.channel_id)
+                if channel is None and rec.channel_id in self._assumed:
+                    channel, schema = self._assumed[rec.channel_id]
+                    self.channels[channel.id] = channel
+                    self.schemas.setdefault(schema.id, schema)
                 if channel is None:
                     raise ValueError(f"message on unknown channel {rec.channel_id}")
                 if not start_ns <= rec.log_time <= end_ns:

@@ -247,7 +247,7 @@ class BagReader:
             self.metadata, problem = read_metadata(self.path)
             if problem:
                 self._problem(f"{problem}: the MCAP alone is read")
-            elif INCOMPLETE_KEY in (self.metadata.get("custom_data") or {}):
+            elif self._incomplete:
                 self._problem(f"{self.path} is a recording that was not closed (killed?): "
                               "`sportscal-bag reindex` repairs it")
         self.version = _int_or_none((self.metadata or {}).get("version"))
@@ -262,6 +262,9 @@ class BagReader:
         except (ValueError, OSError) as exc:
             self.close()
             raise BagError(f"cannot read bag {self.path}: {exc}") from exc
+        if self._incomplete and len(self.files) == 1:
+            self.files[0].assume_channels([(name, str(meta.get("type", ""))) for name, meta
+                                           in self._topic_metadata().items()])
         self.tolerant = any(f.summary is None for f in self.files)
         for f in self.files:
             if f.summary_problem:
@@ -274,6 +277,11 @@ class BagReader:
             self._count_from_summaries()
 
     # ------------------------------------------------------------------ opening
+    @property
+    def _incomplete(self) -> bool:
+        """metadata.yaml is the snapshot of a sportscal recording that was never closed."""
+        return INCOMPLETE_KEY in ((self.metadata or {}).get("custom_data") or {})
+
     def _problem(self, text: str) -> None:
         if text not in self.problems:
             self.problems.append(text)
