@@ -244,24 +244,37 @@ def test_binary_metadata_yaml_falls_back_to_the_mcap(tmp_path):
 # --------------------------------------------------------------------------- killed recording
 
 
+def _snapshot_count(bag) -> int:
+    """Messages the recording's metadata.yaml snapshot counts (0 before its first chunk)."""
+    import yaml
+    try:
+        meta = yaml.safe_load((bag / "metadata.yaml").read_text())
+        return int(meta["rosbag2_bagfile_information"]["message_count"])
+    except (OSError, yaml.YAMLError, KeyError, TypeError):
+        return 0
+
+
 def _publish_frames(pubs: list, sent: list, stop: threading.Event) -> None:
     """Frames k = 0, 1, ... at 25 fps on the newest publisher of ``pubs``; ``sent[k]`` is the
-    monotonic time of frame k."""
+    monotonic time frame k was published. A late frame is not made up for with a burst: the
+    stream stays at most 25 fps however the thread is scheduled."""
     k = 0
-    start = time.monotonic()
+    due = time.monotonic()
     while not stop.is_set():
         if pubs:
             pubs[-1].publish(_pose(k))
             sent.append(time.monotonic())
             k += 1
-        time.sleep(max(0.0, start + (k + 1) / FPS - time.monotonic()))
+        due = max(due + 1 / FPS, time.monotonic())
+        time.sleep(max(0.0, due - time.monotonic()))
 
 
 @pytest.mark.parametrize("trials", [20])
 def test_killed_recorder_loses_at_most_a_second(ros_env, tmp_path, trials):
-    """Record 25 fps, SIGKILL the recorder at a random moment, `reindex`: the bag opens in
-    rosbags' AnyReader and mcap's reader, holds every frame from its first one on, and lacks
-    at most 1 s of what was published before the kill. Each trial has its own topic (a
+    """Record 25 fps, SIGKILL the recorder at a random moment once the recording is under way
+    (its first chunk written), `reindex`: the bag opens in rosbags' AnyReader and mcap's
+    reader, holds every frame from its first one on, and lacks at most 1 s of what was
+    published before the kill. Each trial has its own topic (a
     killed subscriber stays matched until its DDS lease runs out)."""
     from mcap.reader import make_reader
     from rosbags.highlevel import AnyReader
@@ -287,7 +300,9 @@ def test_killed_recorder_loses_at_most_a_second(ros_env, tmp_path, trials):
             assert probe.wait_for(lambda: pub.get_subscription_count() >= 1, 30, (rec,)), \
                 rec.output()
             pubs.append(pub)
-            first = len(sent)  # the first frame the recorder can get
+            # the recording is under way once its first chunk is in the file (on a loaded
+            # machine the recorder may take a while to receive its first frame)
+            assert probe.wait_for(lambda: _snapshot_count(bag) > 0, 30, (rec,)), rec.output()
             time.sleep(float(rng.uniform(0.3, 3.0)))
             n_sent = len(sent)
             rec.p.send_signal(signal.SIGKILL)
@@ -299,8 +314,9 @@ def test_killed_recorder_loses_at_most_a_second(ros_env, tmp_path, trials):
             else:
                 assert reindex(bag, log=lambda _: None) == 0
             got = _pose_indexes(bag, topic)
-            assert got == list(range(got[0], got[-1] + 1)) if got else True
-            losses.append((n_sent - 1 - (got[-1] if got else first - 1)) / FPS)
+            assert got and got == list(range(got[0], got[-1] + 1)), got
+            # seconds of the stream lost: from the last frame kept to the last one published
+            losses.append(sent[n_sent - 1] - sent[got[-1]])
             with open(next(bag.glob("*.mcap")), "rb") as fh:
                 assert sum(1 for _ in make_reader(fh, validate_crcs=True)
                            .iter_messages()) == len(got)
