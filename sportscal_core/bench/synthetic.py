@@ -128,7 +128,8 @@ def _report(r: np.ndarray, timings: list, args: argparse.Namespace, tag: str,
         m = (d >= lo) & (d < hi)
         print(f"{lo:3.0f}-{hi:<3.0f} {m.sum():4d} {stats(ret[m]):>23} {stats(ref[m]):>23} "
               f"{stats(ref[m & info]):>23} {100 * ok[m].mean() if m.any() else 0:6.1f}")
-    for lo, hi in ((0, 5), (0, args.max_distance), (9, 10))[:3 if args.max_distance >= 10 else 2]:
+    ranges = list(dict.fromkeys(((0, 5), (0, args.max_distance))))   # once when max is 5 m
+    for lo, hi in ranges + ([(9, 10)] if args.max_distance >= 10 else []):
         m = (d >= lo) & (d <= hi)
         print(f"|d| {lo:g}-{hi:g} m: retrieval {stats(ret[m])}, refined {stats(ref[m])}, "
               f"refined informative {stats(ref[m & info])}, ok {100 * ok[m].mean():.1f} %, "
@@ -137,7 +138,7 @@ def _report(r: np.ndarray, timings: list, args: argparse.Namespace, tag: str,
     print(f"camera vs output homography (IoU_part of the refined camera's own homography "
           f"against the output one, {has.sum()} frames): {stats(agree[has])}")
     print("\n".join(timing_table(timings)))
-    for lo, hi in ((0, 5), (0, args.max_distance)):
+    for lo, hi in ranges:
         m = (d >= lo) & (d <= hi)
         print(f"|d| {lo:g}-{hi:g} m: {outcome_line(ref[m], ok[m])}")
     out = Path(args.out)
