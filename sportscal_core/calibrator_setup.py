@@ -2,6 +2,7 @@
 ROS nodes): one place that loads the database, feature, template and detector, once."""
 from __future__ import annotations
 
+import time
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -92,14 +93,34 @@ class CalibratorSetup:
                              f"not {self.sport}")
         return db
 
-    def loaded(self) -> Calibrator:
+    def loaded(self, timings: dict[str, float] | None = None) -> Calibrator:
         """A ready calibrator (models loaded once, kernels compiled: see
-        :meth:`Calibrator.warm_up`)."""
-        db, template = self.load_database(), load_template(self.sport)
+        :meth:`Calibrator.warm_up`). ``timings``, if given, receives the seconds of each step
+        (``database``, ``fallback``, ``models``, ``warm_up``)."""
+        clock = _Stopwatch(timings)
+        db = self.load_database()
+        clock.lap("database")
         fb = self.load_fallback()
+        clock.lap("fallback")
+        template = load_template(self.sport)
         detector = load_detector(self.detector) if self.detector is not None else None
         fallback = None if fb is None else Calibrator(fb, fb.load_feature(), template,
                                                       self.config)
         cal = Calibrator(db, db.load_feature(), template, self.config, detector, fallback)
+        clock.lap("models")
         cal.warm_up()
+        clock.lap("warm_up")
         return cal
+
+
+class _Stopwatch:
+    """Seconds between successive :meth:`lap` calls, into a dict (None: not recorded)."""
+
+    def __init__(self, out: dict[str, float] | None):
+        self.out, self.t = out, time.perf_counter()
+
+    def lap(self, name: str) -> None:
+        now = time.perf_counter()
+        if self.out is not None:
+            self.out[name] = now - self.t
+        self.t = now

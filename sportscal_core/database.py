@@ -163,7 +163,12 @@ class FeatureDatabase:
 
     @classmethod
     def load(cls, path: str | Path) -> "FeatureDatabase":
-        """Read a file written by :meth:`save` (``np.load(allow_pickle=False)``)."""
+        """Read a file written by :meth:`save` (``np.load(allow_pickle=False)``).
+
+        ``features`` and ``cameras`` are memory-mapped read-only from the file (``np.savez``
+        stores them uncompressed): nothing is copied, pages are read on first use and shared
+        by every process that loads the same file (a copy is made only for a compressed
+        ``.npz``). The validity checks below read every page once."""
         path = Path(path)
         if not path.is_file():
             raise FileNotFoundError(f"feature database not found: {path}")
@@ -172,7 +177,9 @@ class FeatureDatabase:
                 missing = {"features", "cameras", "meta"} - set(z.files)
                 if missing:
                     raise ValueError(f"missing arrays {sorted(missing)}")
-                features, cameras, meta_arr = z["features"], z["cameras"], z["meta"]
+                meta_arr = z["meta"]
+                features, cameras = (_mapped_member(path, z, name)
+                                     for name in ("features", "cameras"))
         except (ValueError, OSError, zipfile.BadZipFile, EOFError, KeyError) as exc:
             raise ValueError(f"cannot read feature database {path}: {exc}") from exc
         try:
@@ -196,6 +203,37 @@ class FeatureDatabase:
                        dict(meta["prior"]), dict(info), dict(meta.get("meta") or {}))
         except (ValueError, KeyError, TypeError, json.JSONDecodeError) as exc:
             raise ValueError(f"malformed feature database {path}: {exc}") from exc
+
+
+_NPY_HEADERS = {(1, 0): np.lib.format.read_array_header_1_0,
+                (2, 0): np.lib.format.read_array_header_2_0}
+
+
+def _mapped_member(path: Path, npz, name: str) -> np.ndarray:
+    """Array ``name`` of the open .npz ``npz`` (at ``path``), memory-mapped read-only when it
+    is stored uncompressed (its .npy bytes then lie as they are inside the zip), else read."""
+    info = npz.zip.getinfo(f"{name}.npy")
+    if info.compress_type != zipfile.ZIP_STORED:
+        return npz[name]
+    with open(path, "rb") as f:
+        f.seek(info.header_offset)
+        local = f.read(30)  # the local file header; its name and extra field follow
+        if len(local) != 30 or local[:4] != b"PK\x03\x04":
+            raise ValueError(f"bad zip entry {name}.npy")
+        start = info.header_offset + 30 + int.from_bytes(local[26:28], "little") \
+            + int.from_bytes(local[28:30], "little")
+        f.seek(start)
+        read_header = _NPY_HEADERS.get(np.lib.format.read_magic(f))
+        if read_header is None:
+            return npz[name]
+        shape, fortran, dtype = read_header(f)
+        offset = f.tell()
+    if dtype.hasobject:
+        raise ValueError(f"{name} holds Python objects")
+    if offset + dtype.itemsize * int(np.prod(shape)) > start + info.file_size:
+        raise ValueError(f"{name}.npy is shorter than its header says")
+    return np.memmap(path, dtype=dtype, mode="r", offset=offset, shape=shape,
+                     order="F" if fortran else "C")
 
 
 def _dots(features: np.ndarray, q: np.ndarray) -> np.ndarray:

@@ -46,7 +46,7 @@ from sportscal_ros.image_conversion import (ImageConversionError, array_to_image
                                             compressed_to_array, image_to_array)
 from sportscal_ros.node_common import (INPUT_QOS, OUTPUT_QOS, FrameStats, StartupError,
                                        classify_image_error, declare, diagnostics_timer,
-                                       publish_node_status, run_node)
+                                       process_age_s, publish_node_status, run_node)
 
 LOG_THROTTLE_S = 5.0
 OVERLAY_CACHE = 32
@@ -58,7 +58,7 @@ class CalibratorNode(Node):
 
     def __init__(self, node_name: str = "calibrator", **node_kwargs):
         super().__init__(node_name, **node_kwargs)
-        t0 = time.perf_counter()
+        t0, age0 = time.perf_counter(), process_age_s()
         self.sport = declare(self, "sport", "soccer",
                              "field template / sport (soccer, volleyball, basketball, "
                              "ice_hockey, tennis)", read_only=True)
@@ -110,9 +110,10 @@ class CalibratorNode(Node):
         what = self.database or (f"the default {self.sport} database "
                                  f"({self.feature or default_feature(self.sport)})")
         self.get_logger().info(f"loading {what} ...")
+        timings: dict[str, float] = {}
         try:
             setup.check()
-            self.calibrator = setup.loaded()
+            self.calibrator = setup.loaded(timings)
         except (OSError, ValueError, KeyError, RuntimeError) as exc:
             raise StartupError(f"cannot load {what}: {exc}") from exc
         self.template = self.calibrator.template
@@ -148,7 +149,8 @@ class CalibratorNode(Node):
                         + ("" if fb is None else f", fallback {len(fb.database)} poses "
                                                  f"({fb.feature.name})"))
         self.get_logger().info(
-            f"calibrator ready in {time.perf_counter() - t0:.2f} s: sport {self.sport}, "
+            f"calibrator ready in {time.perf_counter() - t0:.2f} s ({_startup_times(age0, timings)})"
+            f": sport {self.sport}, "
             f"database {self.db_info}, top_k {top_k}, confidence_threshold {threshold}, "
             f"tracking {'on' if self.tracking else 'off'}; "
             f"input {self.sub.topic_name}")
@@ -325,6 +327,14 @@ class CalibratorNode(Node):
         """One-line summary for the shutdown log."""
         return (f"received {self.stats.counts['received']}, calibrated "
                 f"{self.outcomes['calibrated']}, skipped {sum(self.stats.skips.values())}")
+
+
+def _startup_times(age0: float | None, timings: dict[str, float]) -> str:
+    """Where start-up time went: the process's imports before the node, then each loading
+    step of :meth:`CalibratorSetup.loaded`."""
+    parts = [] if age0 is None else [f"{age0:.2f} s of imports before it"]
+    parts += [f"{k.replace('_', '-')} {v:.2f} s" for k, v in timings.items()]
+    return ", ".join(parts)
 
 
 def main(args=None) -> int:

@@ -3,11 +3,13 @@
 non-zero exit when start-up fails)."""
 from __future__ import annotations
 
+import os
 import signal
 import sys
 import time
 from collections import Counter, deque
 from collections.abc import Callable, Sequence
+from pathlib import Path
 
 import numpy as np
 
@@ -67,6 +69,17 @@ def declare(node, name: str, default, description: str, *, low=None, high=None, 
 
 _TYPE_WORDS = {bool: "true or false", int: "an integer", float: "a number with a decimal point "
                "(e.g. 1.0, not 1)", str: "a string"}
+
+
+def process_age_s() -> float | None:
+    """Seconds since this process started (Linux ``/proc``; None elsewhere): the start-up
+    log's "after the process started", which includes Python's imports."""
+    try:
+        fields = Path("/proc/self/stat").read_text().rsplit(")", 1)[1].split()
+        started = int(fields[19]) / os.sysconf("SC_CLK_TCK")  # field 22: starttime, ticks
+        return time.clock_gettime(time.CLOCK_BOOTTIME) - started
+    except (OSError, ValueError, IndexError, AttributeError):
+        return None
 
 
 _COMMAND_LINE_PARAMS: list[tuple[str, str, str]] = []

@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import argparse
+import re
 
 import numpy as np
 import torch
@@ -30,7 +31,9 @@ def test_marking_scores_tolerance():
     assert bench_detect.marking_scores(np.zeros_like(truth), truth, 3.0) == (0, 0, 0, 50)
 
 
-def test_bench_detect_smoke(tmp_path, capsys):
+def test_bench_detect_figures(tmp_path, capsys, shared_data_dir):
+    """A tiny run: figures within their bounds, the classical detector far above an untrained
+    network, and the real WorldCup frames calibrated through the classical detector."""
     from sportscal_core.database import build_database
     from sportscal_core.features import load_feature
 
@@ -39,10 +42,25 @@ def test_bench_detect_smoke(tmp_path, capsys):
     register_detector("untrained-net", _untrained)
     parser = build_parser()
     args = parser.parse_args(["bench", "detect", "--n", "3", "--detectors", "classical",
-                              "untrained-net", "--database", str(db)])
+                              "untrained-net", "--database", str(db),
+                              "--data", str(shared_data_dir / "worldcup2014")])
     assert isinstance(args, argparse.Namespace)
     assert args.run(args) == 0
     out = capsys.readouterr().out
-    for word in ("precision", "recall", "F1", "surface IoU", "median ms", "p95 ms",
-                 "IoU_part 16", "IoU_part 17", "classical", "untrained-net"):
-        assert word in out, word
+    pct = r"([\d.]+)%"
+    scores = {m[0]: [float(v) for v in m[1:]] for m in re.findall(
+        rf"^ *(classical|untrained-net) +{pct} +{pct} +{pct} +{pct}", out, re.M)}
+    assert set(scores) == {"classical", "untrained-net"}, out
+    for name, values in scores.items():
+        assert all(0 <= v <= 100 for v in values), (name, out)
+    precision, recall, f1, surface = scores["classical"]
+    assert f1 >= 40 and precision >= 30 and recall >= 30 and surface >= 40, out
+    assert scores["untrained-net"][2] < f1 - 20, out
+    timings = re.findall(r"^ +total +([\d.]+) +([\d.]+)$", out, re.M)
+    assert len(timings) == 2 and all(0 < float(a) <= float(b) for a, b in timings), out
+    real = re.search(r"^ *classical +([\d.]+)% +([\d.]+)% +(\d+)/2 ", out, re.M)
+    assert real, out
+    iou16, iou17, ok = float(real[1]), float(real[2]), int(real[3])
+    assert 0 <= iou16 <= 100 and 0 <= iou17 <= 100, out
+    assert all(iou >= 80 for iou in (iou16, iou17)), out  # both real frames calibrated
+    assert ok >= 1, out

@@ -2,6 +2,7 @@
 refusals, the JSON schema, and the `sportscal calibrate` command."""
 import dataclasses
 import json
+import re
 import subprocess
 import sys
 from pathlib import Path
@@ -189,15 +190,15 @@ def test_json_schema(calibrator):
     assert out["image"] == "f.png" and out["sport"] == "soccer"
     assert isinstance(out["ok"], bool) and 0 <= out["confidence"] <= 1
     assert set(out["timing_ms"]) >= {"observe", "retrieve", "refine", "total"}
-    if out["ok"]:
-        h = np.array(out["homography_field_to_image"])
-        assert h.shape == (3, 3)
-        c = out["camera"]
-        assert set(c) >= {"pan_deg", "tilt_deg", "roll_deg", "focal_length_px", "center_m",
-                          "rotation_world_to_camera"}
-        r = np.array(c["rotation_world_to_camera"])
-        np.testing.assert_allclose(r @ r.T, np.eye(3), atol=1e-9)
-        assert abs(c["pan_deg"] - np.degrees(cam.pan)) < 1.0
+    assert out["ok"] is True and "reason" not in out, out  # an informative synthetic frame
+    h = np.array(out["homography_field_to_image"])
+    assert h.shape == (3, 3)
+    c = out["camera"]
+    assert set(c) >= {"pan_deg", "tilt_deg", "roll_deg", "focal_length_px", "center_m",
+                      "rotation_world_to_camera"}
+    r = np.array(c["rotation_world_to_camera"])
+    np.testing.assert_allclose(r @ r.T, np.eye(3), atol=1e-9)
+    assert abs(c["pan_deg"] - np.degrees(cam.pan)) < 1.0
     refused = estimate_to_json("x.png", "soccer", calibrator.calibrate(
         np.zeros((720, 1280), np.uint8)))
     assert refused["ok"] is False and refused["reason"] and "camera" not in refused
@@ -225,9 +226,9 @@ def test_calibrate_command_edges_and_errors(database, tmp_path):
     assert by_name["corrupt.png"]["ok"] is False and "read" in by_name["corrupt.png"]["reason"]
     for i, cam in enumerate(cams):
         r = by_name[f"f{i}.png"]
-        if r["ok"]:
-            assert iou_part(np.array(r["homography_field_to_image"]), cam.homography, SIZE,
-                            RECT) > 0.95
+        assert r["ok"] is True, r  # informative synthetic edges: trusted, and right
+        assert iou_part(np.array(r["homography_field_to_image"]), cam.homography, SIZE,
+                        RECT) > 0.95
     missing = run_cli("calibrate", str(tmp_path), "--edges", "--database",
                       str(tmp_path / "nope.npz"))
     assert missing.returncode == 2 and "no such database" in missing.stderr
@@ -242,10 +243,27 @@ def test_bench_commands_run_and_print_figures(database, tmp_path):
     out = run_cli("bench", "synthetic", "--feature", "hog", "--db-size", "300", "--n", "6",
                   "--out", str(tmp_path))
     assert out.returncode == 0, out.stderr
-    assert "|d| 0-5 m" in out.stdout and "refined" in out.stdout
     assert "fallback database: 300 poses" in out.stdout  # soccer's default fallback, hog-pca
-    assert "camera vs output homography" in out.stdout
     assert (tmp_path / "synthetic_soccer_hog+hog-pca.png").is_file()
+    # "|d| 0-10 m: retrieval M / m / s, refined M / m / s, ..., ok P %, IoU of ok frames M ..."
+    # (IoU_part in %; 300 poses and 6 cameras: refinement must still lift retrieval well up)
+    row = re.search(r"^\|d\| 0-10 m: retrieval +([\d.]+) / .*?, refined +([\d.]+) / .*? ok "
+                    r"([\d.]+) %, IoU of ok frames +([\d.]+)", out.stdout, re.M)
+    assert row, out.stdout
+    retrieval, refined, ok_share, ok_iou = map(float, row.groups())
+    assert 30 <= retrieval <= 100 and refined >= max(retrieval, 75.0), out.stdout
+    assert 30 <= ok_share <= 100 and ok_iou >= 90, out.stdout
+    same = re.search(r"camera vs output homography .*?: +([\d.]+) /", out.stdout)
+    assert same and float(same.group(1)) >= 99.0, out.stdout
     out = run_cli("bench", "timing", "--database", str(db_path), "--n", "5")
     assert out.returncode == 0, out.stderr
-    assert "total median" in out.stdout
+    stages = {m[0]: (float(m[1]), float(m[2])) for m in
+              re.findall(r"^ +(observe|retrieve|refine|total) +([\d.]+) +([\d.]+)$", out.stdout,
+                         re.M)}
+    assert set(stages) == {"observe", "retrieve", "refine", "total"}, out.stdout
+    for name, (median, p95) in stages.items():
+        assert 0 < median <= p95, (name, out.stdout)
+    total = float(re.search(r"^total median ([\d.]+) ms", out.stdout, re.M).group(1))
+    assert total == pytest.approx(stages["total"][0], abs=0.051)  # printed to 0.1 ms
+    assert total >= max(stages[k][0] for k in ("observe", "retrieve", "refine"))
+    assert total < 10_000, "a 3000-pose database frame should take well under 10 s"
