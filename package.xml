@@ -34,6 +34,7 @@
        "pip:" lines below and checks them against the imports and requirements.txt.
        pip: torch (torch==2.13.0, the CPU build; an open `torch` pulls a multi-GB CUDA build)
        pip: numba (compiles the refinement's inner loop)
+       pip: mcap (the bag store's MCAP reader/writer)
        pip: rosbags (rosbag2 bags and message types; brings lz4 and backports.zstd) -->
 
   <test_depend>python3-pytest</test_depend>

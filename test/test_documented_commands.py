@@ -21,9 +21,10 @@ NODE_SOURCES = {"detector": REPO / "sportscal_ros" / "detector_node.py",
 COMMON = REPO / "sportscal_ros" / "node_common.py"
 ARGPARSE = {"sportscal": "sportscal_core.cli", "sportscal-bag": "sportscal_ros.cli",
             "sportscal-bringup": "sportscal_ros.bringup"}
-"""Console scripts whose ``build_parser()`` parses in this process; other ones (the main job)
-are checked against their ``--help``."""
-PROGRAMS = (*ARGPARSE, "sportscal-main-job", "detector", "calibrator", "ros2", "bash")
+"""Console scripts whose ``build_parser()`` parses in this process; HELP_CHECKED ones are
+checked against their ``--help``."""
+HELP_CHECKED = ("sportscal-main-job", "sportscal-live-source")
+PROGRAMS = (*ARGPARSE, "detector", "calibrator", "ros2", "bash", *HELP_CHECKED)
 SYNOPSIS = re.compile(r"[\[\]|]|\.\.\.|\b[A-Z][A-Z0-9_]*\b")
 """Optional parts, alternatives, repetitions or a metavar: a synopsis, not a command."""
 
@@ -75,8 +76,9 @@ def _launch_arguments() -> set[str]:
                           (REPO / "launch" / "sportscal.launch.py").read_text()))
 
 
-def _console_scripts() -> set[str]:
-    return set(re.findall(r"'([\w-]+) = [\w.]+:main'", (REPO / "setup.py").read_text()))
+def _console_scripts() -> dict[str, str]:
+    """Console script -> its module (setup.py)."""
+    return dict(re.findall(r"'([\w-]+) = ([\w.]+):main'", (REPO / "setup.py").read_text()))
 
 
 def _check_ros_args(node_names: list[str], args: list[str]) -> None:
@@ -113,26 +115,28 @@ def _subparser(parser: argparse.ArgumentParser, name: str) -> argparse.ArgumentP
 
 
 def _check_argparse(prog: str, args: list[str], full: bool) -> None:
-    parser = _parser_of(prog)
-    sub = _subparser(parser, args[0]) if args else None
-    if args and args[0] != "--help" and any(isinstance(a, argparse._SubParsersAction)
-                                            for a in parser._actions):
-        for choice in args[0].split("|"):
+    parser = top = _parser_of(prog)
+    words = list(args)
+    while words and any(isinstance(a, argparse._SubParsersAction) for a in parser._actions):
+        choices = words.pop(0).split("|")  # a subcommand (or the alternatives of a synopsis)
+        for choice in choices:
             assert _subparser(parser, choice), f"{prog}: no subcommand {choice!r}"
-    known = set((sub or parser)._option_string_actions)
-    for arg in args:
+        parser = _subparser(parser, choices[0])
+    known = set(parser._option_string_actions)
+    for arg in words:
         for option in re.findall(r"(?<![\w-])(--?[a-z][\w-]*)", arg) if arg.startswith(
                 ("-", "[")) else ():
-            assert option in known, f"{prog} {args[0] if sub else ''}: no option {option}"
+            assert option in known, f"{prog} {' '.join(args[:len(args) - len(words)])}: " \
+                                    f"no option {option}"
     if full:
         try:
-            parser.parse_args(args)
+            top.parse_args(args)
         except SystemExit as exc:
             pytest.fail(f"{prog} {' '.join(args)}: argparse exit {exc.code}")
 
 
 def _help_options(prog: str) -> set[str]:
-    out = subprocess.run([sys.executable, "-m", "sportscal_ros.main_job", "--help"],
+    out = subprocess.run([sys.executable, "-m", _console_scripts()[prog], "--help"],
                          capture_output=True, text=True, timeout=120, cwd=REPO)
     assert out.returncode == 0, out.stderr
     return set(re.findall(r"(?<![\w-])(--?[a-z][\w-]*)", out.stdout))
@@ -149,10 +153,10 @@ def _check(command: str, written_out: bool = True) -> None:
         if ros_args:
             _check_ros_args(["detector", "calibrator"] if prog == "sportscal-bringup" else [],
                             ros_args)
-    elif prog == "sportscal-main-job":
+    elif prog in HELP_CHECKED:
         options = _help_options(prog)
         for option in re.findall(r"(?<![\w-])(--?[a-z][\w-]*)", " ".join(args)):
-            assert option in options, f"sportscal-main-job: no option {option}"
+            assert option in options, f"{prog}: no option {option}"
     elif prog in NODE_SOURCES:
         assert not args, f"{prog} takes ROS arguments only (after --ros-args): {args}"
         _check_ros_args([prog], ros_args)
