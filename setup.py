@@ -112,7 +112,7 @@ setup(
                                     'sportscal_ros', 'sportscal_ros.*']),
     package_data={
         'sportscal_core': ['fields/data/*.json', 'priors/*.yaml', 'models/*.pt', 'models/*.npz',
-                           'models/*.md', 'data/*', 'footage/manifest.yaml'],
+                           'models/*.md', 'data/*', 'footage/manifest.yaml', 'bench/*.json'],
     },
     data_files=DATA_FILES,
     # Runtime dependencies come from package.xml (rosdep/apt, for colcon users) or from
