@@ -24,6 +24,7 @@ import dataclasses
 import json
 import time
 from collections import Counter
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -73,7 +74,8 @@ class BenchSource:
     name: str
     path: Path
     sport: str
-    split_of: "callable"
+    split_of: Callable[[int], str]
+    """``dev`` or ``held_out`` of the i-th still (a clip: of index 0)."""
     frames: tuple[int, int, int] | None = None
     labels: Path | None = None
     results: list[FrameResult] = field(default_factory=list)
