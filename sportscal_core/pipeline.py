@@ -29,27 +29,10 @@ from .letterbox import ASPECT_TOLERANCE, Letterbox
 from .prior import VenuePrior
 from .refine import (RELOCALISE_TIGHT_PX, Alignment, DistancePyramid, RefineConfig, observe,
                      refine)
+from .trust import NOT_IN_IMAGE, TrustRules, confidence
 
 MIN_EDGE_PIXELS = 200
 """An edge image with fewer lit pixels (at 1280x720, scaled with the area) has no field."""
-MIN_STRUCTURE = 3
-"""Aligned markings needed to trust a pose (1 per straight line, 2 per curve): one line, or
-two parallel ones, fit many cameras."""
-ROLL_MARGIN_DEG = 1.5
-"""A pose is trusted only if its picture is level within the venue prior's roll range widened
-by this (:attr:`PTZCamera.horizon_roll`). A broadcast head keeps the horizon level: the 209
-WorldCup ground truths fit cameras with |horizon roll| <= 1.2 deg, right answers on WorldCup
-edges <= 1.3 deg, on ``bench synthetic`` <= 0.7 (tennis) and 1.1 deg (ice hockey); a picture
-rotated by several degrees is the refinement folding template lines onto the few observed
-ones (ice hockey, 300 frames within 5 m: all 5 trusted answers with IoU_part < 0.8 had 2.3-5.8
-deg; WorldCup: the two answers above 2 deg score 0.04 and 0.78)."""
-AMBIGUOUS = "too few markings in view (ambiguous)"
-"""Reason of a frame whose markings in view do not determine a camera on their own."""
-WRONG_LINES = "markings matched to the wrong lines"
-NOT_IN_IMAGE = "the picture does not show these markings (image check)"
-"""Reason of a pose with a long marking unobserved and a long observed stretch unexplained."""
-
-
 @dataclass(frozen=True)
 class CalibratorConfig:
     """Search and trust settings of :class:`Calibrator`."""
@@ -95,22 +78,6 @@ class CameraEstimate:
     state: str = "relocalising"         # how it was found (single frames: relocalising)
 
 
-def confidence_from_alignment(a: Alignment) -> float:
-    """Map alignment quality to [0, 1]: 0.5 where the F2-score of precision and recall is 0.6.
-
-    F2 weighs recall (observed edges the model explains) four times precision (template
-    markings on an observed edge): markings go missing on right poses (players, wear, the
-    detector), while an observed marking no pose line explains is evidence against the pose.
-    A correct pose on clean edges scores precision ~1 and recall ~0.9 (F2 ~0.92 -> ~0.96);
-    real detector edges ~0.6 and ~0.9 (~0.82); a wrong pose leaves about half the edges
-    unexplained. Against the plain F-score it rejects 3 instead of 5 right answers of 200 on
-    WorldCup corrupted edges and 1 instead of 7 of 478 on corrupted prior frames, and trusts
-    no more wrong ones."""
-    p, r = a.precision, a.recall
-    f = 0.0 if p + r == 0 else 5 * p * r / (4 * p + r)
-    return float(np.clip(0.5 + (f - 0.6) / 0.7, 0.0, 1.0))
-
-
 class Calibrator:
     """Calibrates edge images of one sport against a feature-pose database.
 
@@ -138,9 +105,9 @@ class Calibrator:
         self.refine_config = (replace(config.refine,
                                       schedule=config.refine.single_center_schedule)
                               if one_center else config.refine)
-        roll_deg = database.prior.get("roll_deg", (-0.5, 0.5))
-        self.max_roll = float(np.radians(max(abs(float(r)) for r in roll_deg) + ROLL_MARGIN_DEG))
-        """Largest |horizon roll| (rad) of a trusted pose."""
+        self.max_roll = TrustRules.for_prior(database.prior).max_roll
+        """Largest |horizon roll| (rad) of a trusted pose (the venue prior's range widened by
+        :data:`~sportscal_core.trust.ROLL_MARGIN_DEG`)."""
 
     @property
     def config(self) -> CalibratorConfig:
@@ -198,22 +165,23 @@ class Calibrator:
         h, w = levels.edges.shape
         return levels.lit_pixels() >= MIN_EDGE_PIXELS * (w * h) / (1280 * 720)
 
-    def judge(self, a: Alignment) -> tuple[bool, str, float]:
-        """(ok, reason, confidence) of an alignment."""
-        conf = confidence_from_alignment(a)
-        if a.structure < MIN_STRUCTURE:
-            return False, AMBIGUOUS, conf
-        if abs(a.camera.horizon_roll) > self.max_roll:
-            return False, "implausible camera roll", conf
-        if conf < self.config.confidence_threshold:
-            return False, "low confidence", conf
-        if a.contradicted:
-            return False, WRONG_LINES, conf
-        return True, "", conf
+    @property
+    def trust(self) -> TrustRules:
+        """The trust rules of this calibrator (:mod:`~sportscal_core.trust`), from its venue
+        prior and its current configuration (thresholds may change at run time)."""
+        return TrustRules(self.config.confidence_threshold, self.max_roll,
+                          self.config.min_image_support)
 
-    def estimate(self, a: Alignment, timing: dict, state: str) -> CameraEstimate:
-        """The CameraEstimate of an alignment."""
-        ok, reason, conf = self.judge(a)
+    def judge(self, a: Alignment) -> tuple[bool, str, float]:
+        """(ok, reason, confidence) of an alignment (:meth:`TrustRules.judge`)."""
+        return self.trust.judge(a)
+
+    def estimate(self, a: Alignment, timing: dict, state: str,
+                 previous: PTZCamera | None = None) -> CameraEstimate:
+        """The CameraEstimate of an alignment; ``previous``: the last trusted pose of a
+        tracked stream (:meth:`TrustRules.judge_tracked`)."""
+        ok, reason, conf = (self.judge(a) if previous is None
+                            else self.trust.judge_tracked(a, previous))
         return CameraEstimate(ok, reason, conf, a.homography, a.camera, a.precision, a.recall,
                               timing, state)
 
@@ -242,8 +210,8 @@ class Calibrator:
                 break
             other, ms = search()
             retrieve_ms += ms
-            if other is not None and (self.judge(other)[0], confidence_from_alignment(other)
-                                      ) > (False, confidence_from_alignment(best)):
+            if other is not None and (self.judge(other)[0], confidence(other)
+                                      ) > (False, confidence(best)):
                 best = other
         return best, retrieve_ms
 
@@ -326,7 +294,7 @@ class Calibrator:
         ms = 1e3 * (time.perf_counter() - t0)
         timing = {**est.timing_ms, "image": ms,
                   "total": est.timing_ms.get("total", 0.0) + ms}
-        if support >= self.config.min_image_support:
+        if self.trust.picture_shows(support):
             return replace(est, timing_ms=timing)
         return replace(est, ok=False, reason=NOT_IN_IMAGE, timing_ms=timing)
 

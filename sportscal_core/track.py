@@ -13,7 +13,8 @@ A tracked frame close to the last trusted pose is trusted on fewer markings than
 frame needs (a centre circle and the halfway line alone are ambiguous in one frame, not in a
 shot whose earlier frames showed more), and despite the wrong-lines check (a far touchline
 lost against the boards while board edges or a net line stand unexplained: small steps from
-a right pose do not jump a line; a relocalised frame still has to pass it).
+a right pose do not jump a line; a relocalised frame still has to pass it): the rule is
+:meth:`~sportscal_core.trust.TrustRules.judge_tracked`.
 
 The centre of a broadcast camera does not move during a match, and a programme cuts between
 a few such cameras. Once enough consecutive frames of one camera were tracked with high
@@ -32,7 +33,7 @@ from pathlib import Path
 import numpy as np
 
 from .camera import PTZCamera
-from .pipeline import AMBIGUOUS, WRONG_LINES, Calibrator, CameraEstimate
+from .pipeline import Calibrator, CameraEstimate
 from .refine import Alignment, RefineConfig, observe, refine
 
 TRACKING = "tracking"
@@ -61,13 +62,6 @@ class TrackerConfig:
     hold_frames: int = 12
     """Refused frames in a row (a player across the lines, a graphics wipe) through which the
     last trusted pose is kept to track the next frame from (0: lost at once)."""
-    near_pan_deg: float = 3.0
-    """A tracked pose this close in pan (and ``near_tilt_deg``, ``near_zoom``) to the last
-    trusted one is trusted on fewer markings than a single frame needs: the shot's earlier
-    frames settle which lines these are."""
-    near_tilt_deg: float = 2.0
-    near_zoom: float = 0.15
-    """|log(f / f_previous)|."""
 
 
 class Tracker:
@@ -112,12 +106,7 @@ class Tracker:
         if self._misses > self.config.hold_frames:
             self._previous = self._track_center = None
 
-    def _near_previous(self, camera: PTZCamera) -> bool:
-        """Is ``camera`` within the near-pan/tilt/zoom limits of the last trusted pose?"""
-        p, c = self._previous, self.config
-        return (p is not None and abs(np.degrees(camera.pan - p.pan)) <= c.near_pan_deg
-                and abs(np.degrees(camera.tilt - p.tilt)) <= c.near_tilt_deg
-                and abs(np.log(camera.focal_length / p.focal_length)) <= c.near_zoom)
+
 
     def fixed_center(self, center: np.ndarray) -> np.ndarray | None:
         """The fixed centre nearest to ``center`` (m), if one is within ``same_camera_m``."""
@@ -154,12 +143,7 @@ class Tracker:
             a = self._refine_from(levels, self._previous, self._track_center)
             t2 = time.perf_counter()
             est = cal.estimate(a, {**timing, "track": 1e3 * (t2 - t1),
-                                   "total": 1e3 * (t2 - t0)}, TRACKING)
-            if (not est.ok and est.reason in (AMBIGUOUS, WRONG_LINES)
-                    and self._near_previous(a.camera)
-                    and est.confidence >= cal.config.confidence_threshold
-                    and abs(a.camera.horizon_roll) <= cal.max_roll):
-                est = replace(est, ok=True, reason="")
+                                   "total": 1e3 * (t2 - t0)}, TRACKING, self._previous)
             if est.ok and image is not None:
                 est = cal.check_image(est, image, region)
             if est.ok:

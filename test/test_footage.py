@@ -185,7 +185,8 @@ def test_trust_looks_at_the_picture(tiny_clip):
     """A trusted pose the frame does not show (2 m off) is refused by the image check; the
     right one keeps its trust."""
     from sportscal_core.database import FeatureDatabase
-    from sportscal_core.pipeline import NOT_IN_IMAGE, Calibrator, CameraEstimate
+    from sportscal_core.pipeline import Calibrator, CameraEstimate
+    from sportscal_core.trust import NOT_IN_IMAGE
     db = FeatureDatabase.load(tiny_clip / "db.npz")
     cal = Calibrator(db, db.load_feature(), SOCCER)
     cam = load_prior("worldcup").sample(1, seed=4)[0]

@@ -82,7 +82,7 @@ def test_a_refused_frame_inside_a_shot_does_not_lose_the_camera(calibrator, hold
 def test_a_tracked_pose_survives_clutter_that_refuses_a_single_frame(calibrator):
     """The far touchline lost against the boards and a long board edge below it: a single
     frame is refused (wrong lines?), the same frame inside a tracked shot is not."""
-    from sportscal_core.pipeline import WRONG_LINES
+    from sportscal_core.trust import WRONG_LINES
     cams = [operator_camera(i) for i in range(5)]
     edges = edges_of(cams[-1])
     a, b = np.round(cams[-1].project(np.array([[0.0, TEMPLATE.width],
