@@ -157,7 +157,9 @@ def test_live_source_publishes_a_stream(ros_env, tmp_path):
     finally:
         probe.close()
     times = [t for t, _ in got]
-    assert (len(got) - 1) / (times[-1] - times[0]) < 30  # paced at the file's 20 fps
+    # paced at the file's 20 fps (the median gap: the first frames after discovery may
+    # arrive bunched)
+    assert np.median(np.diff(times)) > 1 / 30
     msg = got[-1][1]
     assert msg.header.frame_id == "cam9" and compressed_to_array(msg).shape == (96, 160, 3)
     assert "published" in src.output() and "Traceback" not in src.output()
