@@ -33,6 +33,8 @@ from .trust import NOT_IN_IMAGE, TrustRules, confidence
 
 MIN_EDGE_PIXELS = 200
 """An edge image with fewer lit pixels (at 1280x720, scaled with the area) has no field."""
+
+
 @dataclass(frozen=True)
 class CalibratorConfig:
     """Search and trust settings of :class:`Calibrator`."""

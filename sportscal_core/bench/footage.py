@@ -36,7 +36,7 @@ from ..fields import available_sports, load_template
 from ..footage.frames import frame_paths, is_video, read_frames
 from ..footage.manifest import MANIFEST, SPLITS, Source, load_manifest
 from ..footage.materialise import source_dir
-from ..image_support import RidgeImage, image_support
+from ..image_support import frame_support
 from ..metrics import iou_part
 from ..overlay import draw_overlay
 from ..pipeline import CameraEstimate
@@ -157,17 +157,14 @@ def _run_source(src: BenchSource, cal, args: argparse.Namespace, split: str) -> 
     template = cal.template
     files = frame_paths(src.path)
     video = any(is_video(f) for f in files)
-    frames = [(i, f) for i, f in enumerate(files) if video or src.split_of(i) == split]
-    if args.max_frames and not video:
-        frames = frames[: args.max_frames]
     if video and src.split_of(0) != split:
         return []
+    paths = [f for i, f in enumerate(files) if video or src.split_of(i) == split]
     tracker = Tracker(cal) if video else None
     results: list[FrameResult] = []
-    stream = ((fr, f) for _, f in frames
-              for fr in read_frames(f, src.frames, src.labels))
+    stream = (fr for f in paths for fr in read_frames(f, src.frames, src.labels))
     records = []
-    for n, (fr, _) in enumerate(stream):
+    for n, fr in enumerate(stream):
         if args.max_frames and n >= args.max_frames:
             break
         t0 = time.perf_counter()
@@ -183,7 +180,7 @@ def _run_source(src: BenchSource, cal, args: argparse.Namespace, split: str) -> 
         r = FrameResult(fr.name, est.ok, est.state if tracker else "single", est.reason,
                         est.confidence, 1e3 * (t1 - t0), 1e3 * (t2 - t1))
         if est.ok:
-            r.support = image_support(RidgeImage(fr.image), est.homography, template).support
+            r.support = frame_support(fr.image, est.homography, template)
         if fr.truth is not None and est.homography is not None:
             r.iou = iou_part(est.homography, fr.truth, (fr.image.shape[1], fr.image.shape[0]),
                              (0.0, 0.0, template.length, template.width))
