@@ -10,7 +10,25 @@ from .database import FeatureDatabase, load_or_build_default
 from .detect import load_detector
 from .features import default_fallback, default_feature
 from .fields import load_template
+from .mount import Mount
 from .pipeline import Calibrator, CalibratorConfig
+
+
+def add_mount_arguments(p) -> None:
+    """--mount and --mount-file of the commands that build a calibrator."""
+    p.add_argument("--mount", type=Mount.parse, metavar="X,Y,Z[,TOL]",
+                   help="the camera's surveyed position in the field frame (m) and its "
+                        "tolerance (m, default 1): candidates are moved there and the centre "
+                        "is held within the tolerance (msg_docs/mount.md)")
+    p.add_argument("--mount-file", type=Mount.from_file, metavar="SURVEY.yaml",
+                   help="the same from a survey file (center_m, tolerance_m, name)")
+
+
+def mount_from_arguments(args) -> Mount | None:
+    """The mount of --mount or --mount-file (ValueError for both)."""
+    if args.mount is not None and args.mount_file is not None:
+        raise ValueError("give --mount or --mount-file, not both")
+    return args.mount if args.mount is not None else args.mount_file
 
 
 def add_fallback_arguments(p) -> None:
@@ -45,6 +63,9 @@ class CalibratorSetup:
     None or ``"none"``: none. Same as the first feature: none."""
     fallback_database: str | None = None
     """Database file of the fallback; None: its cached default (built on first use)."""
+    mount: Mount | None = None
+    """The camera's surveyed position (:mod:`~sportscal_core.mount`); None: search every
+    position of the prior."""
 
     def fallback_feature(self) -> str | None:
         """The fallback's feature name, or None when there is none."""
@@ -105,8 +126,9 @@ class CalibratorSetup:
         template = load_template(self.sport)
         detector = load_detector(self.detector) if self.detector is not None else None
         fallback = None if fb is None else Calibrator(fb, fb.load_feature(), template,
-                                                      self.config)
-        cal = Calibrator(db, db.load_feature(), template, self.config, detector, fallback)
+                                                      self.config, mount=self.mount)
+        cal = Calibrator(db, db.load_feature(), template, self.config, detector, fallback,
+                         self.mount)
         clock.lap("models")
         cal.warm_up()
         clock.lap("warm_up")

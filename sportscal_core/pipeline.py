@@ -26,6 +26,7 @@ from .features import EdgeFeature
 from .fields import FieldTemplate
 from .image_support import frame_support
 from .letterbox import ASPECT_TOLERANCE, Letterbox
+from .mount import Mount
 from .prior import VenuePrior
 from .refine import (RELOCALISE_TIGHT_PX, Alignment, DistancePyramid, RefineConfig, observe,
                      refine)
@@ -78,6 +79,7 @@ class CameraEstimate:
     recall: float = 0.0
     timing_ms: dict = field(default_factory=dict)
     state: str = "relocalising"         # how it was found (single frames: relocalising)
+    position: str = ""                  # the camera position it belongs to (prior or mount)
 
 
 class Calibrator:
@@ -90,10 +92,17 @@ class Calibrator:
     def __init__(self, database: FeatureDatabase, feature: EdgeFeature,
                  template: FieldTemplate, config: CalibratorConfig = CalibratorConfig(),
                  detector: MarkingDetector | None = None,
-                 fallback: "Calibrator | None" = None):
+                 fallback: "Calibrator | None" = None, mount: Mount | None = None):
         """``fallback``: a calibrator of the same sport with another feature's database,
-        searched as well when this one's answer is not trusted (the better answer is kept)."""
+        searched as well when this one's answer is not trusted (the better answer is kept).
+        ``mount``: the camera's surveyed position (:mod:`~sportscal_core.mount`): every
+        candidate is moved to it and refined with the centre held there, then freed within
+        its tolerance."""
         self.database, self.feature, self.template = database, feature, template
+        self.mount = mount
+        """The surveyed camera position, or None (the fallback should be given the same)."""
+        self.prior = VenuePrior.from_dict(database.prior, "database")
+        """The database's venue prior: its camera positions."""
         self.config = config
         self.detector = detector
         if fallback is not None and fallback.sport != database.sport:
@@ -104,8 +113,9 @@ class Calibrator:
         self._cameras = database.camera_batch()
         # a database whose poses share one centre gets the single-centre schedule
         one_center = np.ptp(self._cameras.center, axis=0).max() < 1e-6
-        self.refine_config = (replace(config.refine,
-                                      schedule=config.refine.single_center_schedule)
+        self.refine_config = (replace(config.refine, free_center=False) if mount is not None
+                              else replace(config.refine,
+                                           schedule=config.refine.single_center_schedule)
                               if one_center else config.refine)
         self.max_roll = TrustRules.for_prior(database.prior).max_roll
         """Largest |horizon roll| (rad) of a trusted pose (the venue prior's range widened by
@@ -121,10 +131,10 @@ class Calibrator:
     def config(self, config: CalibratorConfig) -> None:
         self._config = config
         self.retrieval = RetrievalSource(self.database, self.feature, config.top_k)
+        lines_from = self.prior.main if self.mount is None else \
+            self.mount.position(self.prior)
         self.lines: CandidateSource | None = None if config.line_hypotheses == "never" else \
-            LineHypothesisSource(self.template,
-                                 VenuePrior.from_dict(self.database.prior, "database"),
-                                 config.refine)
+            LineHypothesisSource(self.template, lines_from, config.refine)
 
     def warm_up(self) -> None:
         """Calibrate one frame rendered from the database's first pose: compiles the
@@ -137,8 +147,36 @@ class Calibrator:
             self.fallback.warm_up()
 
     def candidates(self, edges: np.ndarray, image_size: tuple[int, int]) -> CameraBatch:
-        """Retrieved cameras (nearest first), scaled to ``image_size``."""
-        return self.retrieval.retrieve(edges, image_size)
+        """Retrieved cameras (nearest first), scaled to ``image_size`` (moved to the mount,
+        if there is one)."""
+        return self._at_mount(self.retrieval.retrieve(edges, image_size))
+
+    def _at_mount(self, cams: CameraBatch) -> CameraBatch:
+        """Candidates moved to the mount (:meth:`Mount.aimed`); as they are without one."""
+        if self.mount is None:
+            return cams
+        return self.mount.aimed(cams, (self.template.length, self.template.width))
+
+    def _refine(self, levels: DistancePyramid, cams: CameraBatch) -> Alignment:
+        """Refine candidates; with a mount of some tolerance, the best once more on the
+        finest level with its centre free, kept when the centre stays within the tolerance
+        (else refined with the centre at the nearest point of the tolerance ball)."""
+        a = refine(levels, self.template, cams, self.refine_config)
+        if self.mount is None or self.mount.tolerance_m <= 0:
+            return a
+        free = refine(levels, self.template, [a.camera], self._mount_stage(True))
+        offset = free.camera.center - self.mount.center
+        if np.linalg.norm(offset) > self.mount.tolerance_m:
+            ball = self.mount.center + offset * self.mount.tolerance_m / np.linalg.norm(offset)
+            free = refine(levels, self.template, [replace(free.camera, center=ball)],
+                          self._mount_stage(False))
+        return free if free.cost <= a.cost else a
+
+    def _mount_stage(self, free: bool) -> RefineConfig:
+        """One finest-level camera stage, centre free or held, then the usual polish."""
+        cfg = self.refine_config
+        return replace(cfg, schedule=((len(cfg.level_widths) - 1, 5, 1, True),),
+                       free_center=free)
 
     def check_edges(self, edges: np.ndarray) -> None:
         """Raise ValueError for input that is not an edge image: 2-D uint8, 64 x 36 to
@@ -185,7 +223,14 @@ class Calibrator:
         ok, reason, conf = (self.judge(a) if previous is None
                             else self.trust.judge_tracked(a, previous))
         return CameraEstimate(ok, reason, conf, a.homography, a.camera, a.precision, a.recall,
-                              timing, state)
+                              timing, state, self.position_name(a.camera))
+
+    def position_name(self, camera: PTZCamera) -> str:
+        """The camera position ``camera`` belongs to: the mount's name, else the prior's
+        position nearest its centre (:meth:`VenuePrior.position_of`)."""
+        if self.mount is not None:
+            return self.mount.name
+        return self.prior.position_names[int(self.prior.position_of(camera.center)[0])]
 
     def relocalise(self, edges: np.ndarray, levels: DistancePyramid
                    ) -> tuple[Alignment, float]:
@@ -223,7 +268,7 @@ class Calibrator:
         cams, ms = self._line_candidates(levels)
         if not len(cams):
             return None, ms
-        return refine(levels, self.template, cams, self.refine_config), ms
+        return self._refine(levels, cams), ms
 
     def _line_candidates(self, levels: DistancePyramid) -> tuple[CameraBatch, float]:
         """The line hypotheses and the ms proposing them."""
@@ -236,12 +281,12 @@ class Calibrator:
         """This database's candidates and ``extra`` ones, refined together: (alignment, ms
         proposing the database's candidates)."""
         t0 = time.perf_counter()
-        cams = self.retrieval.propose(levels)
+        cams = self._at_mount(self.retrieval.propose(levels))
         t1 = time.perf_counter()
         if extra is not None and len(extra):
             cams = CameraBatch.from_array(np.concatenate([cams.as_array(), extra.as_array()]),
                                           cams.image_size)
-        return refine(levels, self.template, cams, self.refine_config), 1e3 * (t1 - t0)
+        return self._refine(levels, cams), 1e3 * (t1 - t0)
 
     def letterbox(self, size: tuple[int, int]) -> Letterbox | None:
         """The black bars that bring a (w, h) frame to the database's aspect (None: none

@@ -74,7 +74,9 @@ class Tracker:
         """JSON file the fixed centres are stored in once estimated, and read back at start."""
         self.centers: list[np.ndarray] = []
         """Fixed camera centres (m, field frame), in the order they were fixed or given."""
-        if center is not None:
+        if calibrator.mount is not None:
+            self.centers.append(calibrator.mount.center)
+        elif center is not None:
             self.centers.append(np.asarray(center, dtype=np.float64))
         elif self.center_file is not None and self.center_file.is_file():
             self.centers = load_centers(self.center_file)
@@ -172,7 +174,10 @@ class Tracker:
         else a camera without a fixed centre. Cameras a few metres apart fit one frame
         almost equally well, with pan and tilt off by a degree: the cost decides, not the
         distance alone. Either way it is refined once more, as tracking would: the
-        relocalised camera is often not yet at the bottom of the flat centre-pan valley."""
+        relocalised camera is often not yet at the bottom of the flat centre-pan valley.
+        With a mount the relocalised centre (within the mount's tolerance) is the shot's."""
+        if self.calibrator.mount is not None:
+            return a, a.camera.center
         free = self._refine_from(levels, a.camera, None)
         free = free if free.cost <= a.cost else a
         center = self.fixed_center(free.camera.center)

@@ -27,6 +27,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .camera import PTZCamera
+from .prior import VenuePrior
 from .refine import Alignment
 
 __all__ = ["AMBIGUOUS", "IMPLAUSIBLE_ROLL", "LOW_CONFIDENCE", "MIN_STRUCTURE",
@@ -87,10 +88,12 @@ class TrustRules:
 
     @classmethod
     def for_prior(cls, prior: dict, **thresholds: float) -> "TrustRules":
-        """Rules of a database's prior (its YAML form: ``roll_deg`` in degrees)."""
-        roll = prior.get("roll_deg", DEFAULT_ROLL_DEG)
-        max_roll = float(np.radians(max(abs(float(r)) for r in roll) + ROLL_MARGIN_DEG))
-        return cls(max_roll=max_roll, **thresholds)
+        """Rules of a database's prior (its YAML form): the widest roll of its positions
+        (:data:`DEFAULT_ROLL_DEG` where the prior states none)."""
+        if "positions" not in prior and "roll_deg" not in prior:
+            return cls(**thresholds)
+        max_roll = VenuePrior.from_dict(prior, "database").max_roll
+        return cls(max_roll=float(max_roll + np.radians(ROLL_MARGIN_DEG)), **thresholds)
 
     def judge(self, a: Alignment) -> tuple[bool, str, float]:
         """(ok, reason, confidence) of an alignment by rules 1-4."""

@@ -19,7 +19,7 @@ from sportscal_core.refine import observe, visible_structure
 SIZE = (1280, 720)
 TEMPLATE = load_template("soccer")
 RECT = (0.0, 0.0, TEMPLATE.length, TEMPLATE.width)
-PRIOR = load_prior("worldcup")
+PRIOR = load_prior("worldcup").main
 
 
 def near_mean_cameras(n: int, seed: int) -> list[PTZCamera]:

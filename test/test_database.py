@@ -155,7 +155,7 @@ def test_default_database_cache(tmp_path, monkeypatch, capsys, feature):
     hog = HogFeature()
     p = default_database_path("soccer", hog, size=120, seed=1)
     assert p.parent == tmp_path / "cache" and p.suffix == ".npz"
-    assert "soccer" in p.name and "worldcup" in p.name and "n120" in p.name
+    assert p.name.startswith("db_soccer_soccer-") and "n120" in p.name
     assert p != default_database_path("soccer", hog, size=121, seed=1)
     assert p != default_database_path("soccer", hog, size=120, seed=2)
     assert p != default_database_path("soccer", feature, size=120, seed=1)

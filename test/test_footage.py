@@ -151,10 +151,10 @@ def tiny_clip(tmp_path_factory):
     """A 12-frame synthetic pan of one camera (a clip made here) and a database holding that
     camera's centre."""
     folder = tmp_path_factory.mktemp("clip")
-    prior = dataclasses.replace(load_prior("worldcup"), center_std=np.zeros(3))
+    prior = load_prior("worldcup").at_center()
     db = build_database(load_feature("hog"), prior, SOCCER, n=3000, seed=1, progress=False)
     db.save(folder / "db.npz")
-    cam = PTZCamera(3000.0, np.radians(-8.0), np.radians(-11.0), prior.center_mean, SIZE)
+    cam = PTZCamera(3000.0, np.radians(-8.0), np.radians(-11.0), prior.main.center_mean, SIZE)
     writer = cv2.VideoWriter(str(folder / "pan.avi"), cv2.VideoWriter_fourcc(*"MJPG"), 25, SIZE)
     for i in range(12):
         c = dataclasses.replace(cam, pan=cam.pan + np.radians(0.3 * i))

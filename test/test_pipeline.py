@@ -69,7 +69,7 @@ def test_calibrates_synthetic_frames(calibrator):
 def test_a_database_at_one_centre_frees_the_centre_from_the_first_stage(calibrator):
     assert calibrator.refine_config == calibrator.config.refine  # centres drawn from the prior
     prior = load_prior("worldcup")
-    one = build_database(load_feature("hog"), dataclasses.replace(prior, center_std=np.zeros(3)),
+    one = build_database(load_feature("hog"), prior.at_center(),
                          TEMPLATE, n=50, seed=1, progress=False)
     cfg = Calibrator(one, one.load_feature(), TEMPLATE).refine_config
     assert cfg.schedule == cfg.single_center_schedule and cfg.schedule[0][3]
@@ -241,10 +241,13 @@ def test_calibrate_command_edges_and_errors(database, tmp_path):
 def test_bench_commands_run_and_print_figures(database, tmp_path):
     _, db_path = database
     out = run_cli("bench", "synthetic", "--feature", "hog", "--db-size", "300", "--n", "6",
-                  "--out", str(tmp_path))
+                  "--position", "main", "--out", str(tmp_path))
     assert out.returncode == 0, out.stderr
     assert "fallback database: 300 poses" in out.stdout  # soccer's default fallback, hog-pca
-    assert (tmp_path / "synthetic_soccer_hog+hog-pca.png").is_file()
+    assert (tmp_path / "synthetic_soccer_main_hog+hog-pca.png").is_file()
+    placed = re.search(r"^ +main +clean +(\d+): best answer right .*? trusted poses placed at "
+                       r"this position ([\d.]+|nan) %", out.stdout, re.M)
+    assert placed and 1 <= int(placed.group(1)) <= 6, out.stdout
     # "|d| 0-10 m: retrieval M / m / s, refined M / m / s, ..., ok P %, IoU of ok frames M ..."
     # (IoU_part in %; 300 poses and 6 cameras: refinement must still lift retrieval well up)
     row = re.search(r"^\|d\| 0-10 m: retrieval +([\d.]+) / .*?, refined +([\d.]+) / .*? ok "

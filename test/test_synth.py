@@ -34,7 +34,11 @@ TOL_PX = 3.0
 
 
 def frame(sport: str, seed: int, size=(1280, 720)) -> SyntheticFrame:
-    return sample_frame(sport, DEFAULT_PRIOR[sport], np.random.default_rng(seed), image_size=size)
+    """A frame from the sport's main camera (the geometry checks below assume its view:
+    figures stand apart, goals and nets aside)."""
+    prior = load_prior(DEFAULT_PRIOR[sport])
+    return sample_frame(sport, prior.with_positions([prior.main]), np.random.default_rng(seed),
+                        image_size=size)
 
 
 @pytest.fixture(scope="module")

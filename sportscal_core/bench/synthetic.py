@@ -1,5 +1,8 @@
-"""The paper's synthetic experiment: a database at the venue's mean camera position, test
-cameras displaced by |d| up to 10 m, IoU_part against |d| for retrieval alone and refined.
+"""The paper's synthetic experiment, per camera position of the venue prior: a database at the
+position's mean centre (``--database prior``: one database of every position, as the default
+database is built), test cameras displaced by |d| up to 10 m from that mean, IoU_part against
+|d| for retrieval alone and refined, and a closing table per position (|d| <= 5 m) with the
+share of trusted poses placed at the tested position (``VenuePrior.position_of``).
 
 Prints a table per 1 m bin of |d| (all test frames, and the informative ones whose view
 determines a camera: at least 3 aligned markings, 1 per line and 2 per curve), how well the
@@ -13,7 +16,6 @@ and trusted-wrong answers.
 from __future__ import annotations
 
 import argparse
-import dataclasses
 import time
 from pathlib import Path
 
@@ -26,7 +28,7 @@ from ..features import load_feature
 from ..fields import available_sports, load_template
 from ..metrics import iou_part
 from ..pipeline import Calibrator
-from ..prior import DEFAULT_PRIOR, load_prior
+from ..prior import DEFAULT_PRIOR, VenuePrior, load_prior
 from ..refine import visible_structure
 from .common import (FRAME_SIZE, add_common_arguments, add_noise_argument, outcome_line, stats,
                      synthetic_edges, timing_table)
@@ -38,63 +40,98 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--db-size", type=int, default=10_000, help="database poses (default 10000)")
     p.add_argument("--n", type=int, default=1000, help="test cameras (default 1000)")
     p.add_argument("--max-distance", type=float, default=10.0, help="largest |d|, m")
+    p.add_argument("--position", help="camera position of the prior to test (default: "
+                                      "every position in turn)")
+    p.add_argument("--database", choices=("mean", "prior"), default="mean",
+                   help="mean: a database at the tested position's mean centre (the paper's "
+                        "experiment); prior: one database of the whole prior, every position "
+                        "by its share, that every position is searched in")
     p.add_argument("--fallback", default="default",
-                   help="feature of a second database at the mean centre, searched when the "
+                   help="feature of a second database of the same poses, searched when the "
                         "first answer is not trusted: default (the sport's: hog-pca for "
                         "soccer), a feature name, or none")
     add_common_arguments(p)
     add_noise_argument(p)
 
 
-def displaced_cameras(prior, n: int, max_distance: float, seed: int):
-    """Test cameras from the prior with centres at mean + d, |d| ~ U(0, max), random
-    direction (kept above the ground), each aiming into the prior's view region from its
-    own centre (a centre it cannot aim from is drawn again); returns (cameras, |d|)."""
+def displaced_cameras(position, n: int, max_distance: float, seed: int):
+    """Test cameras from a camera position (:class:`~sportscal_core.prior.CameraPosition`)
+    with centres at mean + d, |d| ~ U(0, max), random direction (kept above the ground), each
+    aiming into the position's view region from its own centre (a centre it cannot aim from
+    is drawn again); returns (cameras, |d|)."""
     def displaced(rng: np.random.Generator, k: int) -> np.ndarray:
         direction = rng.normal(size=(k, 3))
         direction /= np.linalg.norm(direction, axis=1, keepdims=True)
-        center = prior.center_mean + direction * rng.uniform(0, max_distance, k)[:, None]
+        center = position.center_mean + direction * rng.uniform(0, max_distance, k)[:, None]
         center[:, 2] = np.maximum(center[:, 2], 2.0)
         return center
 
-    cams = prior.sample(n, seed=seed, center=displaced)
-    return cams, np.linalg.norm(cams.center - prior.center_mean, axis=1)
+    cams = position.sample(n, seed=seed, center=displaced)
+    return cams, np.linalg.norm(cams.center - position.center_mean, axis=1)
+
+
+def _calibrator(prior: VenuePrior, template, feature, args: argparse.Namespace) -> Calibrator:
+    """A calibrator on a database (and the sport's fallback) of ``prior``."""
+    t0 = time.perf_counter()
+    db = build_database(feature, prior, template, args.db_size, args.seed, progress=True)
+    where = ("at the mean centre " + str(np.round(prior.main.center_mean, 2)) + " m"
+             if len(prior.positions) == 1 else
+             f"of {len(prior.positions)} positions ({', '.join(prior.position_names)})")
+    print(f"database: {len(db)} poses {where} ({args.sport}, prior {prior.name}, feature "
+          f"{feature.name}), built in {time.perf_counter() - t0:.1f} s")
+    name = CalibratorSetup(args.sport, feature=feature.name,
+                           fallback=args.fallback).fallback_feature()
+    fallback = None
+    if name is not None:
+        fb = build_database(load_feature(name, args.sport), prior, template, args.db_size,
+                            args.seed, progress=True)
+        fallback = Calibrator(fb, fb.load_feature(), template)
+        print(f"fallback database: {len(fb)} poses (feature {name})")
+    return Calibrator(db, feature, template, fallback=fallback)
 
 
 def run(args: argparse.Namespace) -> int:
     prior = load_prior(args.prior or DEFAULT_PRIOR[args.sport])
     template = load_template(args.sport)
     feature = load_feature(args.feature, args.sport)
-    t0 = time.perf_counter()
-    at_mean = dataclasses.replace(prior, center_std=np.zeros(3))
-    db = build_database(feature, at_mean, template, args.db_size, args.seed, progress=True)
-    print(f"database: {len(db)} poses at the mean centre {np.round(prior.center_mean, 2)} m "
-          f"({args.sport}, prior {prior.name}, feature {feature.name}), built in "
-          f"{time.perf_counter() - t0:.1f} s")
-    name = CalibratorSetup(args.sport, feature=feature.name,
-                           fallback=args.fallback).fallback_feature()
-    fallback = None
-    if name is not None:
-        fb = build_database(load_feature(name, args.sport), at_mean, template, args.db_size,
-                            args.seed, progress=True)
-        fallback = Calibrator(fb, fb.load_feature(), template)
-        print(f"fallback database: {len(fb)} poses at the mean centre (feature {name})")
-    cal = Calibrator(db, feature, template, fallback=fallback)
-    cams, dist = displaced_cameras(prior, args.n, args.max_distance, args.seed + 7)
-    for noise in [None] + list(args.noise or []):
-        print(f"\n== {'clean edges' if noise is None else f'noise {noise}'} ==")
-        rows, timings = _evaluate(cal, cams, dist, template, noise,
-                                  np.random.default_rng(args.seed + 11))
-        _report(np.array(rows, dtype=np.float64), timings, args,
-                feature.name if fallback is None else f"{feature.name}+{fallback.feature.name}",
-                noise)
+    names = [args.position] if args.position else list(prior.position_names)
+    unknown = set(names) - set(prior.position_names)
+    if unknown:
+        raise ValueError(f"prior {prior.name} has no position {sorted(unknown)}; it has "
+                         f"{', '.join(prior.position_names)}")
+    shared = _calibrator(prior, template, feature, args) if args.database == "prior" else None
+    summary = []
+    for name in names:
+        position = prior.positions[prior.position_names.index(name)]
+        print(f"\n#### position {name}: centre {np.round(position.center_mean, 1)} m")
+        cal = shared or _calibrator(prior.at_center(name), template, feature, args)
+        cams, dist = displaced_cameras(position, args.n, args.max_distance, args.seed + 7)
+        for noise in [None] + list(args.noise or []):
+            print(f"\n== {'clean edges' if noise is None else f'noise {noise}'} ==")
+            rows, timings = _evaluate(cal, cams, dist, template, noise,
+                                      np.random.default_rng(args.seed + 11))
+            r = np.array(rows, dtype=np.float64)
+            tag = feature.name if cal.fallback is None else \
+                f"{feature.name}+{cal.fallback.feature.name}"
+            _report(r, timings, args, f"{name}_{tag}", noise)
+            near = r[:, 0] <= 5.0
+            found = prior.position_of(r[:, 6:9]) == prior.position_names.index(name)
+            summary.append((name, noise or "clean", int(near.sum()),
+                            outcome_line(r[near, 3], r[near, 4] > 0),
+                            100 * found[near & (r[:, 4] > 0)].mean()
+                            if (near & (r[:, 4] > 0)).any() else float("nan")))
+    print(f"\n== per position, |d| <= 5 m (database: {args.database}) ==")
+    for name, noise, n, line, found in summary:
+        print(f"{name:>16} {noise:>6} {n:5d}: {line}; trusted poses placed at this position "
+              f"{found:.1f} %")
     return 0
 
 
 def _evaluate(cal: Calibrator, cams, dist: np.ndarray, template, noise: str | None,
               rng: np.random.Generator) -> tuple[list, list]:
     """Per test camera (|d|, informative, retrieval IoU_part, refined IoU_part, ok, camera vs
-    output homography IoU_part) and the calibrator's timings."""
+    output homography IoU_part, the estimated centre x, y, z m) and the calibrator's
+    timings."""
     rect = (0.0, 0.0, template.length, template.width)
     rows, timings = [], []
     for i in range(len(cams)):
@@ -107,8 +144,9 @@ def _evaluate(cal: Calibrator, cams, dist: np.ndarray, template, noise: str | No
             if est.homography is not None else 0.0
         agree = iou_part(est.camera.homography, est.homography, FRAME_SIZE, rect) \
             if est.camera is not None and est.homography is not None else np.nan
+        center = est.camera.center if est.camera is not None else np.full(3, np.nan)
         rows.append((dist[i], informative, iou_part(retrieved, h_true, FRAME_SIZE, rect),
-                     refined, est.ok, agree))
+                     refined, est.ok, agree, *center))
         timings.append(est.timing_ms)
     return rows, timings
 
@@ -116,7 +154,7 @@ def _evaluate(cal: Calibrator, cams, dist: np.ndarray, template, noise: str | No
 def _report(r: np.ndarray, timings: list, args: argparse.Namespace, tag: str,
             noise: str | None) -> None:
     """Table per 1 m bin, summaries, outcome shares, timings and the plot of one condition."""
-    d, info, ret, ref, ok, agree = r.T
+    d, info, ret, ref, ok, agree = r.T[:6]
     info, ok = info > 0, ok > 0
     print(f"test cameras: {len(r)} ({info.sum()} informative), |d| drawn uniform in 0..."
           f"{args.max_distance:g} m (again where the camera cannot aim into the view region);"

@@ -56,7 +56,7 @@ def operator_path(rng: np.random.Generator, n: int, center: np.ndarray, prior) -
 
 
 def run(args: argparse.Namespace) -> int:
-    prior = load_prior("worldcup")
+    prior = load_prior("worldcup").main
     cal = CalibratorSetup("soccer", database=args.database, feature=args.feature, detector=None,
                           fallback=args.fallback,
                           fallback_database=args.fallback_database).loaded()

@@ -1,5 +1,6 @@
 """Camera hypotheses from straight lines: two image lines matched to two template lines,
-with the camera centre at one of a few places the venue prior allows, fix the focal length
+with the camera centre at one of a few places the venue prior's main camera position allows
+(a camera looking along +Y), fix the focal length
 and the rotation.
 
 An image line l back-projects to the plane through the camera centre C with camera-frame
@@ -19,7 +20,7 @@ import numpy as np
 
 from ..camera import BASE_TILT_LEVEL, CameraBatch, homographies, ptz_angles
 from ..fields import FieldTemplate
-from ..prior import VenuePrior
+from ..prior import CameraPosition
 from ..refine import DistancePyramid, RefineConfig, evaluate
 from .lines import ImageLines, find_lines
 
@@ -43,7 +44,7 @@ class LineHypothesisSource:
 
     name = "lines"
 
-    def __init__(self, template: FieldTemplate, prior: VenuePrior,
+    def __init__(self, template: FieldTemplate, position: CameraPosition,
                  config: RefineConfig = RefineConfig(), max_lines: int = 10, keep: int = 8,
                  max_scored: int = 400, roll_margin_deg: float = 4.0,
                  range_margin: float = 0.1, overlap_margin: float = 0.25):
@@ -51,12 +52,13 @@ class LineHypothesisSource:
         sides; ``overlap_margin``: share of a template segment its image segment may reach
         beyond either end; ``roll_margin_deg`` widens the prior's roll range for the
         picture's horizon."""
-        self.template, self.prior, self.config = template, prior, config
+        self.template, self.position, self.config = template, position, config
         self.max_lines, self.keep, self.max_scored = max_lines, keep, max_scored
         self.overlap_margin = overlap_margin
-        std = np.asarray(prior.center_std, dtype=np.float64)
-        self.centers = np.asarray(prior.center_mean, dtype=np.float64) + \
+        std = np.asarray(position.center_std, dtype=np.float64)
+        centers = np.asarray(position.center_mean, dtype=np.float64) + \
             np.outer(CENTER_STEPS, [0.0, -std[1], std[2]])
+        self.centers = centers[np.sort(np.unique(centers, axis=0, return_index=True)[1])]
         seg = np.array([p for p in template.polylines if len(p) == 2
                         and np.hypot(*(p[1] - p[0])) >= MIN_TEMPLATE_LINE_M])
         self.p0 = np.column_stack([seg[:, 0], np.zeros(len(seg))])
@@ -67,10 +69,10 @@ class LineHypothesisSource:
         def widened(lo: float, hi: float) -> tuple[float, float]:
             return lo - range_margin * (hi - lo), hi + range_margin * (hi - lo)
 
-        self.pan_range = widened(*prior.pan_range)
-        self.tilt_range = widened(*prior.tilt_range)
-        self.log_f_range = widened(*np.log(prior.focal_range))
-        self.max_roll = max(abs(r) for r in prior.roll_range) + np.radians(roll_margin_deg)
+        self.pan_range = widened(*position.pan_range)
+        self.tilt_range = widened(*position.tilt_range)
+        self.log_f_range = widened(*np.log(position.focal_range))
+        self.max_roll = max(abs(r) for r in position.roll_range) + np.radians(roll_margin_deg)
 
     def propose(self, levels: DistancePyramid) -> CameraBatch:
         """Up to ``keep`` distinct hypotheses, lowest unrefined coarse-level cost first, for
@@ -121,7 +123,7 @@ class LineHypothesisSource:
             root = np.sqrt(disc)
             u = np.stack([(-qb - root) / (2.0 * qa), (-qb + root) / (2.0 * qa)], axis=-1)
             log_f = -0.5 * np.log(u)                              # (I, T, 2)
-        to_prior = self.prior.image_size[0] / size[0]  # the prior's ranges are at its size
+        to_prior = self.position.image_size[0] / size[0]  # the prior's ranges are at its size
         ok = np.isfinite(log_f) & (log_f + np.log(to_prior) >= self.log_f_range[0]) & \
             (log_f + np.log(to_prior) <= self.log_f_range[1])
         ii, tt, rr = np.nonzero(ok)
@@ -147,7 +149,7 @@ class LineHypothesisSource:
             (np.abs(np.arcsin(np.clip(rot[:, 0, 2], -1, 1))) <= self.max_roll)
         segs = np.tile(np.stack([li, lj], 1), (2, 1))
         marks = np.tile(tp, (2, 1))
-        keep[keep] &= self.prior.keeps(cams[keep] * np.r_[to_prior, np.ones(6)])
+        keep[keep] &= self.position.keeps(cams[keep] * np.r_[to_prior, np.ones(6)])
         keep[keep] &= self._on_segments(cams[keep], rot[keep], lines, segs[keep],
                                         marks[keep], size)
         return cams[keep], np.tile(ii, 2)[keep]

@@ -152,7 +152,9 @@ class PairSampler:
     def cameras(self, n: int, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray,
                                                                     np.ndarray]:
         """(cams1, cams2, kind) for ``n`` pairs, as (n, 7) arrays."""
-        a = self.prior.sample(n, seed=int(rng.integers(2**63))).as_array()
+        batch, where = self.prior.sample_positions(n, seed=int(rng.integers(2**63)))
+        a = batch.as_array()
+        std = np.array([p.center_std for p in self.prior.positions])[where]
         n_pos = int(round(n * self.positive_fraction))
         n_hard = int(round((n - n_pos) * self.hard_fraction))
         kind = np.repeat(np.array([0, 1, 2], dtype=np.int8), [n_pos, n_hard, n - n_pos - n_hard])
@@ -168,7 +170,7 @@ class PairSampler:
         b[near, 1] += d[:, 0]
         b[near, 2] += d[:, 1]
         b[near, 0] = np.maximum(b[near, 0] + d[:, 2], 0.2 * a[near, 0])
-        b[near, 4:7] += rng.normal(0.0, 1.0, (m, 3)) * self.center_jitter * self.prior.center_std
+        b[near, 4:7] += rng.normal(0.0, 1.0, (m, 3)) * self.center_jitter * std[near]
         far = ~near
         if far.any():
             b[far] = self.prior.sample(int(far.sum()), seed=int(rng.integers(2**63))).as_array()

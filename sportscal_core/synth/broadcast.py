@@ -307,7 +307,7 @@ def sample_frame(sport: str, prior: Any, rng: np.random.Generator,
     w, h = image_size
     cam = None
     for _ in range(tries):
-        c = prior.sample(1, seed=int(rng.integers(2**31)))[0]
+        c = prior.pick(rng).sample(1, seed=int(rng.integers(2**31)))[0]
         c = c.scaled((w, h)) if tuple(c.image_size) != (w, h) else c
         sw, sh = max(64, w // 8), max(36, h // 8)
         Hs = c.scaled((sw, sh)).homography

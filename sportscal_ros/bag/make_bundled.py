@@ -81,7 +81,7 @@ def operator_cameras(clip: Clip):
     interest (field XY, m) of every frame."""
     from sportscal_core.camera import PTZCamera
     from sportscal_core.prior import load_prior
-    prior = load_prior(clip.prior)
+    prior = load_prior(clip.prior).main
     rng = np.random.default_rng(clip.seed)
     center = rng.normal(prior.center_mean, prior.center_std)
     roll = float(rng.uniform(*prior.roll_range))
