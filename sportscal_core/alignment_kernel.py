@@ -67,10 +67,10 @@ def _ptz_homography(p, center, cx, cy, scale, base_tilt, h):
         c0, c1, c2 = p[4], p[5], p[6]
     else:
         c0, c1, c2 = center[0], center[1], center[2]
-    # A = rot_x(tilt) rot_y(pan) rot_z(roll); R = A rot_x(base_tilt); H = K R [e1 e2 -C]
-    a00, a01, a02 = cp * cr, cp * sr, -sp
-    a10, a11, a12 = st * sp * cr - ct * sr, st * sp * sr + ct * cr, st * cp
-    a20, a21, a22 = ct * sp * cr + st * sr, ct * sp * sr - st * cr, ct * cp
+    # A = rot_z(roll) rot_x(tilt) rot_y(pan); R = A rot_x(base_tilt); H = K R [e1 e2 -C]
+    a00, a01, a02 = cr * cp + sr * st * sp, sr * ct, sr * st * cp - cr * sp
+    a10, a11, a12 = cr * st * sp - sr * cp, cr * ct, sr * sp + cr * st * cp
+    a20, a21, a22 = ct * sp, -st, ct * cp
     r00, r01, r02 = a00, a01 * cb - a02 * sb, a01 * sb + a02 * cb
     r10, r11, r12 = a10, a11 * cb - a12 * sb, a11 * sb + a12 * cb
     r20, r21, r22 = a20, a21 * cb - a22 * sb, a21 * sb + a22 * cb

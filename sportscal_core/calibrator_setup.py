@@ -16,19 +16,21 @@ from .pipeline import Calibrator, CalibratorConfig
 
 def add_mount_arguments(p) -> None:
     """--mount and --mount-file of the commands that build a calibrator."""
-    p.add_argument("--mount", type=Mount.parse, metavar="X,Y,Z[,TOL]",
+    p.add_argument("--mount", metavar="X,Y,Z[,TOL]",
                    help="the camera's surveyed position in the field frame (m) and its "
                         "tolerance (m, default 1): candidates are moved there and the centre "
                         "is held within the tolerance (msg_docs/mount.md)")
-    p.add_argument("--mount-file", type=Mount.from_file, metavar="SURVEY.yaml",
+    p.add_argument("--mount-file", metavar="SURVEY.yaml",
                    help="the same from a survey file (center_m, tolerance_m, name)")
 
 
 def mount_from_arguments(args) -> Mount | None:
-    """The mount of --mount or --mount-file (ValueError for both)."""
+    """The mount of --mount or --mount-file, or None (ValueError for both or a bad one)."""
     if args.mount is not None and args.mount_file is not None:
         raise ValueError("give --mount or --mount-file, not both")
-    return args.mount if args.mount is not None else args.mount_file
+    if args.mount is not None:
+        return Mount.parse(args.mount)
+    return None if args.mount_file is None else Mount.from_file(args.mount_file)
 
 
 def add_fallback_arguments(p) -> None:

@@ -7,8 +7,12 @@ Conventions (DESIGN.md):
 * Camera frame: OpenCV optical convention (x right, y down, z forward).
 * ``P = K R [I | -C]`` with ``K = [[f, 0, cx], [0, f, cy], [0, 0, 1]]`` (principal point at the
   image centre, square pixels, no distortion) and
-  ``R = Q_tilt(tilt) Q_pan(pan) S_roll(roll) S_basetilt(base_tilt)`` mapping field to camera
-  coordinates. All factors are passive rotations (see :func:`rot_x`).
+  ``R = S_roll(roll) Q_tilt(tilt) Q_pan(pan) S_basetilt(base_tilt)`` mapping field to camera
+  coordinates. All factors are passive rotations (see :func:`rot_x`). The roll turns the
+  picture about the optical axis, after pan and tilt: the paper's eq. 4 puts it before the
+  pan (about the field's Y axis), where for a camera looking along X (behind a goal, a tennis
+  end camera) it is the same turn as the tilt and no parameter is left to turn the picture;
+  for the paper's main camera (|roll| < 0.5 deg) the two agree to well under a pixel.
 * ``base_tilt = -pi/2`` makes the camera level: at ``pan = tilt = roll = 0`` it looks along +Y.
 * **Pan positive turns the view to the right (towards +X); tilt negative looks down.**
   Angles are radians.
@@ -60,31 +64,32 @@ def rot_z(a: np.ndarray | float) -> np.ndarray:
 
 
 def ptz_rotation(pan, tilt, roll=0.0, base_tilt=BASE_TILT_LEVEL) -> np.ndarray:
-    """World-to-camera rotation ``Q_tilt Q_pan S_roll S_basetilt``; angles in rad, (..., 3, 3).
+    """World-to-camera rotation ``S_roll Q_tilt Q_pan S_basetilt``; angles in rad, (..., 3, 3).
 
-    ``rot_x(tilt) @ rot_y(pan) @ rot_z(roll)`` is written out (the refinement builds it ~50
+    ``rot_z(roll) @ rot_x(tilt) @ rot_y(pan)`` is written out (the refinement builds it ~50
     times per frame), then multiplied by ``rot_x(base_tilt)``."""
     shape = np.broadcast_shapes(*(np.shape(v) for v in (pan, tilt, roll, base_tilt)))
     cp, sp = np.cos(pan), np.sin(pan)
     ct, st = np.cos(tilt), np.sin(tilt)
     cr, sr = np.cos(roll), np.sin(roll)
     a = np.empty(shape + (3, 3))
-    a[..., 0, 0], a[..., 0, 1], a[..., 0, 2] = cp * cr, cp * sr, -sp
-    a[..., 1, 0] = st * sp * cr - ct * sr
-    a[..., 1, 1] = st * sp * sr + ct * cr
-    a[..., 1, 2] = st * cp
-    a[..., 2, 0] = ct * sp * cr + st * sr
-    a[..., 2, 1] = ct * sp * sr - st * cr
-    a[..., 2, 2] = ct * cp
+    a[..., 0, 0] = cr * cp + sr * st * sp
+    a[..., 0, 1] = sr * ct
+    a[..., 0, 2] = sr * st * cp - cr * sp
+    a[..., 1, 0] = cr * st * sp - sr * cp
+    a[..., 1, 1] = cr * ct
+    a[..., 1, 2] = sr * sp + cr * st * cp
+    a[..., 2, 0], a[..., 2, 1], a[..., 2, 2] = ct * sp, -st, ct * cp
     return a @ rot_x(base_tilt)
 
 
 def ptz_angles(rotation: np.ndarray, base_tilt=BASE_TILT_LEVEL) -> tuple[np.ndarray, ...]:
-    """Inverse of :func:`ptz_rotation`: (pan, tilt, roll) in rad from R (..., 3, 3)."""
+    """Inverse of :func:`ptz_rotation`: (pan, tilt, roll) in rad from R (..., 3, 3); pan in
+    (-pi, pi], tilt in [-pi/2, pi/2]."""
     m = np.asarray(rotation, dtype=np.float64) @ np.swapaxes(rot_x(base_tilt), -1, -2)
-    pan = np.arcsin(np.clip(-m[..., 0, 2], -1.0, 1.0))
-    tilt = np.arctan2(m[..., 1, 2], m[..., 2, 2])
-    roll = np.arctan2(m[..., 0, 1], m[..., 0, 0])
+    pan = np.arctan2(m[..., 2, 0], m[..., 2, 2])
+    tilt = np.arcsin(np.clip(-m[..., 2, 1], -1.0, 1.0))
+    roll = np.arctan2(m[..., 0, 1], m[..., 1, 1])
     return pan, tilt, roll
 
 
@@ -179,9 +184,8 @@ class PTZCamera:
     @property
     def horizon_roll(self) -> float:
         """Rotation of the image about the optical axis against a level horizon (rad): the
-        elevation of the camera's x axis. ``roll`` is the paper's base roll S_roll, applied
-        before the pan: for a camera panned ~90 deg it tilts the view rather than rotating
-        it, so this, not ``roll``, says how crooked the picture is."""
+        elevation of the camera's x axis (with the roll about the optical axis, this is
+        ``roll`` itself up to the tilt's foreshortening)."""
         return float(np.arcsin(np.clip(self.R[0, 2], -1.0, 1.0)))
 
     @property

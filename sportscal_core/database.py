@@ -44,7 +44,9 @@ from .prior import DEFAULT_PRIOR, VenuePrior, load_prior
 __all__ = ["FORMAT", "FeatureDatabase", "build_database", "default_cache_dir",
            "default_database_path", "load_or_build_default", "feature_tag", "retrieval_check"]
 
-FORMAT = "sportscal-feature-db-v1"
+FORMAT = "sportscal-feature-db-v2"
+"""v2: camera rolls about the optical axis (:func:`~sportscal_core.camera.ptz_rotation`); a
+v1 file's rolls turned about the field's Y axis, so its poses are refused."""
 _QUERY_BLOCK = 1 << 24  # floats of the (queries x database) distance block
 _GEMM_MIN_QUERIES = 16  # fewer queries: blocked single-threaded gemv (see _dots)
 _GEMV_BLOCK = 1 << 17  # elements per gemv block: OpenBLAS stays on the calling thread below ~2^18
@@ -186,6 +188,9 @@ class FeatureDatabase:
             if meta_arr.shape != () or meta_arr.dtype.kind != "U":
                 raise ValueError("meta is not a JSON string")
             meta = json.loads(str(meta_arr))
+            if isinstance(meta, dict) and meta.get("format") == "sportscal-feature-db-v1":
+                raise ValueError("built with the earlier camera model (roll before pan); "
+                                 "build it again")
             if not isinstance(meta, dict) or meta.get("format") != FORMAT:
                 raise ValueError(f"not a sportscal feature database (format {FORMAT!r})")
             if features.dtype != np.float32 or cameras.dtype != np.float64:

@@ -32,14 +32,12 @@ def half_turn(cameras: np.ndarray, field_size: tuple[float, float]) -> np.ndarra
     """The half-turned twins (n, 7: f, pan, tilt, roll, centre) of cameras (n, 7): the field
     (length, width) m turned by 180 deg about the vertical axis through its centre. A twin
     sees the turned field exactly as the camera sees the field: centre (L - x, W - y, z),
-    rotation R diag(-1, -1, 1): pan + 180 deg (wrapped to [-180, 180)) and roll negated (the
-    model's roll turns about the field's Y axis, :func:`~sportscal_core.camera.ptz_rotation`),
-    tilt and focal length unchanged. Its homography is H @ :func:`half_turn_matrix`."""
+    rotation R diag(-1, -1, 1): pan + 180 deg (wrapped to [-180, 180)), tilt, roll and focal
+    length unchanged. Its homography is H @ :func:`half_turn_matrix`."""
     c = np.array(cameras, dtype=np.float64, copy=True)
     c[:, 4] = field_size[0] - c[:, 4]
     c[:, 5] = field_size[1] - c[:, 5]
     c[:, 1] = np.mod(c[:, 1], 2 * np.pi) - np.pi
-    c[:, 3] = -c[:, 3]
     return c
 
 

@@ -234,13 +234,22 @@ class VenuePrior:
         share = np.array([p.share for p in self.positions])
         return self.positions[int(rng.choice(len(share), p=share / share.sum()))]
 
-    def position_of(self, centers: np.ndarray) -> np.ndarray:
+    def position_of(self, centers: np.ndarray,
+                    field_size: tuple[float, float] | None = None) -> np.ndarray:
         """(n,) index of the position nearest each camera centre (n, 3) m, by the distance
-        in units of the position's spread (std, at least 1 m)."""
+        in units of the position's spread (std, at least 1 m); with the field's (length,
+        width) m, a centre's half-turned twin (L - x, W - y, z) counts too."""
         c = np.atleast_2d(np.asarray(centers, dtype=np.float64))
         mean = np.array([p.center_mean for p in self.positions])
         std = np.maximum(np.array([p.center_std for p in self.positions]), 1.0)
-        d = (((c[:, None, :] - mean[None]) / std[None]) ** 2).sum(axis=2)
+
+        def spread(x: np.ndarray) -> np.ndarray:
+            return (((x[:, None, :] - mean[None]) / std[None]) ** 2).sum(axis=2)
+
+        d = spread(c)
+        if field_size is not None:
+            d = np.minimum(d, spread(np.column_stack([field_size[0] - c[:, 0],
+                                                      field_size[1] - c[:, 1], c[:, 2]])))
         return d.argmin(axis=1)
 
     @property

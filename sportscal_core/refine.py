@@ -329,14 +329,17 @@ class _LevelProblem:
                         np.ascontiguousarray(m0, dtype=np.float64),
                         np.array(camera, dtype=np.float64), self.problem, iterations)
 
-    def quality(self, res: "_Residuals", min_length_m: float = 3.0) -> tuple[np.ndarray, ...]:
+    def quality(self, res: "_Residuals", min_length_m: float = 3.0,
+                counted: np.ndarray | None = None) -> tuple[np.ndarray, ...]:
         """(precision, recall, visible points, markings structure) per candidate; structure
         sums what the aligned polylines (>= ``min_length_m`` aligned) pin down: 1 per
-        straight line, 2 per curve (a homography needs about 3)."""
+        straight line, 2 per curve (a homography needs about 3). ``counted``: which observed
+        edge pixels the recall counts (default all; not those on a goal or net)."""
         inlier = self.config.inlier_px * self.level.size[0] / 1280.0
         aligned = res.rf < inlier
         prec = aligned.sum(1) / np.maximum(res.n_in, 1)
-        rec = (res.rb < inlier).mean(1) if res.rb.shape[1] else np.zeros(len(res.n_in))
+        rb = res.rb if counted is None else res.rb[:, counted]
+        rec = (rb < inlier).mean(1) if rb.shape[1] else np.zeros(len(res.n_in))
         n_poly = len(self.model.structure)
         counts = np.stack([np.bincount(self.owner[a], minlength=n_poly) for a in aligned])
         min_points = max(1, round(min_length_m / self.spacing_m))
@@ -468,10 +471,12 @@ def refine(levels: Sequence[DistanceLevel], template: FieldTemplate,
                               config.polish_max_area_change):
             m = polished
     res = prob.align(m)
-    precision, recall, n_vis, structure = prob.quality(res)
+    solids = _structure_mask(cam, template, level, config)
+    px = np.floor(prob.edge_px[:, :2]).astype(np.int64)
+    precision, recall, n_vis, structure = prob.quality(res, counted=solids[px[:, 1],
+                                                                          px[:, 0]] == 0)
     missing = prob.missing_line(res, m[0])
-    unexplained = (_unexplained_stretch(level, template, m[0], config,
-                                        _net_outline(cam, template, level.scale))
+    unexplained = (_unexplained_stretch(level, template, m[0], config, solids)
                    if missing >= config.missing_line_px else 0.0)
     h = np.linalg.inv(s) @ m[0]
     return Alignment(h / np.linalg.norm(h), cam, float(precision[0]), float(recall[0]),
@@ -480,32 +485,37 @@ def refine(levels: Sequence[DistanceLevel], template: FieldTemplate,
                                        and unexplained >= config.unexplained_px))
 
 
-def _net_outline(cam: PTZCamera, template: FieldTemplate, scale: float) -> np.ndarray | None:
-    """(4, 2) int32 pixels of the level (full-resolution px times ``scale``) outlining the net
-    as ``cam`` sees it, or None (no net, or a post behind the camera)."""
-    corners = template.net_corners()
-    if corners is None:
-        return None
-    q = corners @ cam.P[:, :3].T + cam.P[:, 3]
-    if not (q[:, 2] > 0).all():
-        return None
-    return np.round(q[:, :2] / q[:, 2:3] * scale).astype(np.int32)
+def _structure_mask(cam: PTZCamera, template: FieldTemplate, level: DistanceLevel,
+                    config: RefineConfig) -> np.ndarray:
+    """(h, w) uint8 of the level: 1 where ``cam`` sees a goal or the net
+    (:meth:`FieldTemplate.structures`, each its projected corners' convex hull, grown by
+    the unexplained-stretch tolerance), 0 elsewhere and for one with a corner behind the
+    camera."""
+    w, h = level.size
+    mask = np.zeros((h, w), np.uint8)
+    tol = max(1, int(np.ceil(config.unexplained_tol_px * w / 1280.0)))
+    for corners in template.structures():
+        q = corners @ cam.P[:, :3].T + cam.P[:, 3]
+        if not (q[:, 2] > 0).all():
+            continue
+        hull = cv2.convexHull(np.round(q[:, :2] / q[:, 2:3] * level.scale).astype(np.int32))
+        cv2.fillConvexPoly(mask, hull, 1)
+        cv2.polylines(mask, [hull], True, 1, 2 * tol)
+    return mask
 
 
 def _unexplained_stretch(level: DistanceLevel, template: FieldTemplate, m: np.ndarray,
-                         config: RefineConfig, net: np.ndarray | None = None) -> float:
+                         config: RefineConfig, solids: np.ndarray | None = None) -> float:
     """Longest connected stretch (bounding-box diagonal, px at 1280 wide) of observed edge
     pixels farther than ``config.unexplained_tol_px`` from every marking of the template
-    under the level homography ``m``, not counting those on the net (``net``: its outline in
-    level pixels, from :func:`_net_outline`)."""
+    under the level homography ``m``, not counting those on a goal or the net (``solids``:
+    :func:`_structure_mask`)."""
     w, h = level.size
     to_1280 = 1280.0 / w
     model = render_edges(m, template, (w, h), line_width_px=1.0, antialias=False)
     far = truncated_distance(model, 255.0) > config.unexplained_tol_px / to_1280
-    if net is not None:
-        tol = max(1, int(np.ceil(config.unexplained_tol_px / to_1280)))
-        cv2.fillConvexPoly(far.view(np.uint8), net, 0)
-        cv2.polylines(far.view(np.uint8), [net], True, 0, 2 * tol)
+    if solids is not None:
+        far &= solids == 0
     lit = np.zeros((h, w), np.uint8)
     xy = np.floor(level.edge_px[:, :2]).astype(np.int64)
     lit[xy[:, 1], xy[:, 0]] = 1

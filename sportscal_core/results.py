@@ -30,6 +30,7 @@ def estimate_to_json(image: str, sport: str, est: CameraEstimate) -> dict:
                          "center_m": _rounded(cam.center, 6),
                          "rotation_world_to_camera": _rounded(cam.R, 12),
                          "image_size": list(cam.image_size)}
+        out["position"] = est.position
     out["confidence"] = round(float(est.confidence), 4)
     out["state"] = est.state
     out["timing_ms"] = {k: round(float(v), 3) for k, v in est.timing_ms.items()}

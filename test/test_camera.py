@@ -49,22 +49,23 @@ def test_pan_right_and_tilt_down_signs():
 
 
 def test_horizon_roll_is_the_picture_rotation():
-    """Level base: a level horizon at any pan and tilt. Base roll r: the picture turns by r
-    looking along +y (pan 0) and not at all panned 90 deg, where it tilts the view."""
+    """Level base: a level horizon at any pan and tilt. Roll r turns the picture about the
+    optical axis at any pan (behind a goal as on the main camera): the horizon's slope is
+    arcsin(sin r cos tilt)."""
     r = np.radians(2.0)
     for pan in np.radians([-60.0, 0.0, 35.0, 90.0]):
         level = PTZCamera(2000.0, pan, np.radians(-15.0), [0.0, -40.0, 15.0], (1280, 720))
         assert abs(level.horizon_roll) < 1e-12
-    for pan_deg in (0.0, 45.0, 90.0):  # the base roll turns the picture by ~r cos(pan)
+    for pan_deg in (0.0, 45.0, 90.0, 180.0):
         cam = PTZCamera(2000.0, np.radians(pan_deg), np.radians(-15.0), [0.0, -40.0, 15.0],
                         (1280, 720), r)
         assert abs(cam.horizon_roll) == pytest.approx(
-            np.arcsin(np.cos(np.radians(pan_deg)) * np.sin(r)), abs=1e-12)
+            np.arcsin(np.cos(np.radians(15.0)) * np.sin(r)), abs=1e-12)
 
 
 def test_rotation_angle_round_trip():
     rng = np.random.default_rng(0)
-    pan, tilt, roll = rng.uniform(-1.2, 1.2, (3, 500))
+    pan, tilt, roll = rng.uniform(-3.1, 3.1, 500), *rng.uniform(-1.2, 1.2, (2, 500))
     r = ptz_rotation(pan, tilt, roll)
     assert r.shape == (500, 3, 3)
     np.testing.assert_allclose(r @ np.swapaxes(r, 1, 2), np.broadcast_to(np.eye(3), r.shape),

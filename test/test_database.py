@@ -56,7 +56,7 @@ def test_save_load_round_trip(db, tmp_path):
     assert back.load_feature().describe() == db.feature_info  # reload, hash checked
     with np.load(path, allow_pickle=False) as z:
         assert sorted(z.files) == ["cameras", "features", "meta"]
-        assert json.loads(str(z["meta"]))["format"] == "sportscal-feature-db-v1"
+        assert json.loads(str(z["meta"]))["format"] == "sportscal-feature-db-v2"
 
 
 def test_query_finds_database_images_first(db, feature, template):

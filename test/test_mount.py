@@ -35,7 +35,7 @@ def test_candidates_moved_to_the_mount_aim_at_the_same_ground_point():
     assert hit.mean() > 0.95
     np.testing.assert_allclose(after[hit], before[hit], atol=1e-6)
     # main-side candidates are turned to the far side, where the mount is
-    assert (a[:, 5] > PITCH[1]).mean() > 0.9
+    assert np.all(a[cams.center[:, 1] < 0, 5] > PITCH[1])
 
 
 @pytest.mark.parametrize("text, center, tol", [("52.5,-40,15", (52.5, -40, 15), 1.0),

@@ -32,6 +32,7 @@ import cv2
 import numpy as np
 
 from ..calibrator_setup import CalibratorSetup, add_fallback_arguments
+from ..camera_fit import fit_camera
 from ..fields import available_sports, load_template
 from ..footage.frames import frame_paths, is_video, read_frames
 from ..footage.manifest import MANIFEST, SPLITS, Source, load_manifest
@@ -65,6 +66,10 @@ class FrameResult:
     support: float | None = None
     iou: float | None = None
     """IoU_part of the best answer (trusted or not) against the labels, when labelled."""
+    position: str = ""
+    """The camera position the estimate names."""
+    true_position: str | None = None
+    """The prior's position nearest the labels' camera (a PTZ fit of their homography)."""
 
 
 @dataclass
@@ -178,7 +183,8 @@ def _run_source(src: BenchSource, cal, args: argparse.Namespace, split: str) -> 
             continue
         t2 = time.perf_counter()
         r = FrameResult(fr.name, est.ok, est.state if tracker else "single", est.reason,
-                        est.confidence, 1e3 * (t1 - t0), 1e3 * (t2 - t1))
+                        est.confidence, 1e3 * (t1 - t0), 1e3 * (t2 - t1), position=est.position,
+                        true_position=_labels_position(cal, fr))
         if est.ok:
             r.support = frame_support(fr.image, est.homography, template)
         if fr.truth is not None and est.homography is not None:
@@ -193,7 +199,7 @@ def _run_source(src: BenchSource, cal, args: argparse.Namespace, split: str) -> 
     for i, (fr, edges, est, r) in enumerate(records):
         if i not in keep:
             continue
-        cap = (f"{fr.name} {r.state} " + ("TRUSTED" if r.ok else r.reason)
+        cap = (f"{fr.name} {r.state} " + (f"TRUSTED {r.position}" if r.ok else r.reason)
                + f" c={r.confidence:.2f}"
                + (f" sup={r.support:.2f}" if r.support is not None else "")
                + (f" iou={r.iou:.2f}" if r.iou is not None else ""))
@@ -204,6 +210,18 @@ def _run_source(src: BenchSource, cal, args: argparse.Namespace, split: str) -> 
     with open(sheets / f"{split}_{src.name}.jsonl", "w") as f:
         f.writelines(json.dumps(dataclasses.asdict(r)) + "\n" for r in results)
     return results
+
+
+def _labels_position(cal, fr) -> str | None:
+    """The position of the calibrator's prior nearest the camera of a frame's labels."""
+    if fr.truth is None:
+        return None
+    try:
+        cam = fit_camera(fr.truth, (fr.image.shape[1], fr.image.shape[0]))
+    except ValueError:
+        return None
+    field = (cal.template.length, cal.template.width)
+    return cal.prior.position_names[int(cal.prior.position_of(cam.center, field)[0])]
 
 
 def summarise(name: str, results: list[FrameResult], min_support: float) -> list[str]:
@@ -235,6 +253,16 @@ def summarise(name: str, results: list[FrameResult], min_support: float) -> list
                      f"; trusted {len(ti)}, their mean IoU_part "
                      f"{100 * ti.mean() if len(ti) else float('nan'):.1f}, trusted wrong "
                      f"(< {WRONG_IOU}) {tw}")
+        for where in sorted({r.true_position for r in labelled if r.true_position}):
+            at = [r for r in labelled if r.true_position == where]
+            iou = np.array([r.iou for r in at])
+            ok = np.array([r.ok for r in at])
+            placed = sum(r.ok and r.position == where for r in at)
+            lines.append(f"    labels' camera at {where}: {len(at)} frames, trusted "
+                         f"{100 * ok.mean():.1f} %, best answer right "
+                         f"{100 * np.mean(iou >= RIGHT_IOU):.1f} %, trusted wrong "
+                         f"(< {WRONG_IOU}) {int(np.sum(ok & (iou < WRONG_IOU)))}, trusted and "
+                         f"placed at {where} {placed}")
     return lines
 
 

@@ -11,7 +11,8 @@ from pathlib import Path
 
 import cv2
 
-from ..calibrator_setup import CalibratorSetup, add_fallback_arguments
+from ..calibrator_setup import (CalibratorSetup, add_fallback_arguments, add_mount_arguments,
+                                mount_from_arguments)
 from ..features import FEATURE_NAMES
 from ..fields import available_sports
 from ..pipeline import with_detect_time
@@ -36,6 +37,9 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--feature", help=f"{' | '.join(FEATURE_NAMES)} | weights.pt (without "
                                      "--database; default: the sport's, see DEFAULT_FEATURE)")
     add_fallback_arguments(p)
+    add_mount_arguments(p)
+    p.add_argument("--center-file", help="with a stream: JSON file of the cameras' fixed centres, "
+                                         "read at start and written as they are estimated")
     p.add_argument("--detector", default="classical", help="marking detector for RGB frames")
     p.add_argument("--workers", type=int, default=1, help="parallel processes (default 1)")
     p.add_argument("--sequence", action="store_true",
@@ -118,10 +122,11 @@ def _check_videos(paths: list[str]) -> None:
                 raise ValueError(f"cannot open video: {path}")
 
 
-def _run_sequence(setup: CalibratorSetup, paths: list[str], edges: bool, out) -> None:
-    """Track the frames as one stream."""
+def _run_sequence(setup: CalibratorSetup, paths: list[str], edges: bool, out,
+                  center_file: str | None = None) -> None:
+    """Track the frames as one stream (fixed centres kept in ``center_file``, if given)."""
     cal = setup.loaded()
-    tracker = Tracker(cal)
+    tracker = Tracker(cal, center_file=center_file)
     for name, img in _stream_frames(paths, edges):
         if img is None:
             r = {"image": name, "ok": False, "sport": cal.sport, "reason": "cannot read image"}
@@ -145,7 +150,8 @@ def run(args: argparse.Namespace) -> int:
         raise ValueError("--workers must be at least 1")
     setup = CalibratorSetup(args.sport, args.prior, args.database, args.feature,
                             None if args.edges else args.detector,
-                            fallback=args.fallback, fallback_database=args.fallback_database)
+                            fallback=args.fallback, fallback_database=args.fallback_database,
+                            mount=mount_from_arguments(args))
     setup.check()  # fail fast (missing database, unknown feature) before any work
     _check_videos(paths)
     out = open(args.output, "w") if args.output else sys.stdout
@@ -153,7 +159,7 @@ def run(args: argparse.Namespace) -> int:
     sequence = args.sequence or any(Path(p).suffix.lower() in VIDEO_SUFFIXES for p in paths)
     try:
         if sequence:
-            _run_sequence(setup, paths, args.edges, out)
+            _run_sequence(setup, paths, args.edges, out, args.center_file)
             return 0
         if args.workers == 1:
             _init_worker(setup)

@@ -52,7 +52,10 @@ class FieldTemplate:
     in metres; ``surface`` the (M, 2) closed outline (first point not repeated) of the playing
     surface (grass, floor, ice), counter-clockwise; ``net`` (tennis, volleyball) the net over
     X = length / 2 as (height at the posts, posts' distance outside the sidelines), metres:
-    not a marking, but the long line across a camera's picture that no marking explains.
+    not a marking, but the long line across a camera's picture that no marking explains;
+    ``goals`` (soccer, ice hockey) the two goals as (width, height, depth behind the goal
+    line, goal line's distance from the end), metres: their posts, bar and net fill the
+    picture of a camera behind the goal with edges that are not markings either.
     """
 
     sport: str
@@ -62,6 +65,20 @@ class FieldTemplate:
     line_widths: np.ndarray
     surface: np.ndarray
     net: tuple[float, float] | None = None
+    goals: tuple[float, float, float, float] | None = None
+
+    def structures(self) -> list[np.ndarray]:
+        """Corners (K, 3) field m of each solid thing on the field that is not a marking:
+        the net's outline (4), each goal's box from its mouth to the back of its net (8)."""
+        out = [] if self.net is None else [self.net_corners()]
+        if self.goals is not None:
+            width, height, depth, inset = self.goals
+            y0, y1 = (self.width - width) / 2.0, (self.width + width) / 2.0
+            for x, back in ((inset, inset - depth), (self.length - inset,
+                                                     self.length - inset + depth)):
+                out.append(np.array([[gx, gy, gz] for gx in (x, back) for gy in (y0, y1)
+                                     for gz in (0.0, height)]))
+        return out
 
     def net_corners(self) -> np.ndarray | None:
         """(4, 3) field points (m) of the net's outline: post feet, then post tops; None
@@ -220,6 +237,13 @@ def _check_spec(spec: Any, sport: str) -> dict:
             raise _SpecError("net: expected an object")
         out["net"] = (_num(net.get("height_m"), "net.height_m", positive=True),
                       _num(net.get("posts_outside_m"), "net.posts_outside_m", nonneg=True))
+    goals = spec.get("goals")
+    if goals is not None:
+        if not isinstance(goals, dict):
+            raise _SpecError("goals: expected an object")
+        out["goals"] = tuple(_num(goals.get(k), f"goals.{k}", positive=k != "inset_m",
+                                  nonneg=k == "inset_m")
+                             for k in ("width_m", "height_m", "depth_m", "inset_m"))
     return out
 
 
@@ -269,4 +293,4 @@ def _build(sport: str, L: float, W: float) -> FieldTemplate:
     surface = _rounded_rect(-me, -ms, L + me, W + ms, s["corner_radius_m"])
     return FieldTemplate(sport=sport, length=L, width=W, polylines=tuple(polylines),
                          line_widths=_ro(np.array(widths)), surface=_ro(surface),
-                         net=spec.get("net"))
+                         net=spec.get("net"), goals=spec.get("goals"))
