@@ -37,6 +37,7 @@ from std_msgs.msg import Float64MultiArray
 
 from sportscal_core.calibrator_setup import CalibratorSetup
 from sportscal_core.features import default_feature
+from sportscal_core.mount import DEFAULT_TOLERANCE_M, Mount
 from sportscal_core.pipeline import CalibratorConfig
 from sportscal_core.track import Tracker
 from sportscal_ros.conversions import (camera_info_msg, copy_header, diagnostic_array,
@@ -51,6 +52,22 @@ from sportscal_ros.node_common import (INPUT_QOS, OUTPUT_QOS, FrameStats, Startu
 LOG_THROTTLE_S = 5.0
 OVERLAY_CACHE = 32
 """Frames kept to pair with edge images for the overlay (about 1 s at 30 fps)."""
+
+
+def mount_from_parameters(center: list[float], tolerance_m: float,
+                          survey_file: str) -> Mount | None:
+    """The mount of the node's parameters: ``mount_file``, else ``mount_center_m`` (3 numbers;
+    [0.0]: none); ValueError for both or a bad one."""
+    given = center != [0.0]
+    if given and survey_file:
+        raise ValueError("give mount_center_m or mount_file, not both")
+    if survey_file:
+        return Mount.from_file(survey_file)
+    if not given:
+        return None
+    if len(center) != 3:
+        raise ValueError(f"mount_center_m must be [x, y, z] (m), got {center}")
+    return Mount(center, tolerance_m)
 
 
 class CalibratorNode(Node):
@@ -95,18 +112,34 @@ class CalibratorNode(Node):
                                    "JSON file of this camera's fixed centre: written once "
                                    "estimated from the tracked frames, read at start-up so a "
                                    "restart starts from it ('' = not stored)", read_only=True)
+        mount_center = declare(self, "mount_center_m", [0.0],
+                               "surveyed camera position [x, y, z] (m, field frame) of a "
+                               "robotic head: candidates are moved there and the centre is held "
+                               "within mount_tolerance_m ([0.0]: unknown, every prior position "
+                               "is searched)", read_only=True)
+        mount_tolerance = declare(self, "mount_tolerance_m", DEFAULT_TOLERANCE_M,
+                                  "how far (m) the true centre may be from mount_center_m",
+                                  low=0.0, high=50.0, read_only=True)
+        mount_file = declare(self, "mount_file", "",
+                             "survey file (YAML: center_m, tolerance_m, name) instead of "
+                             "mount_center_m", read_only=True)
         self.compressed = declare(self, "compressed", False,
                                   "for the overlay: subscribe image/compressed instead of image",
                                   read_only=True)
         self.timer = diagnostics_timer(self, self._publish_diagnostics)  # runs once spinning
 
+        try:
+            mount = mount_from_parameters(list(mount_center), mount_tolerance, mount_file)
+        except ValueError as exc:
+            raise StartupError(str(exc)) from exc
         setup = CalibratorSetup(sport=self.sport, prior=self.prior or None,
                                 database=self.database or None, feature=self.feature or None,
                                 detector=None,
                                 config=CalibratorConfig(top_k=top_k,
                                                         confidence_threshold=threshold),
                                 fallback=self.fallback or "none",
-                                fallback_database=self.fallback_database or None)
+                                fallback_database=self.fallback_database or None,
+                                mount=mount)
         what = self.database or (f"the default {self.sport} database "
                                  f"({self.feature or default_feature(self.sport)})")
         self.get_logger().info(f"loading {what} ...")
@@ -275,7 +308,8 @@ class CalibratorNode(Node):
 
     def _frame_status(self, header, est, trusted: bool, w: int, h: int) -> DiagnosticArray:
         values = {"ok": trusted, "reason": est.reason, "confidence": est.confidence,
-                  "state": est.state, "precision": est.precision, "recall": est.recall,
+                  "state": est.state, "position": est.position,
+                  "precision": est.precision, "recall": est.recall,
                   "width": w, "height": h}
         if est.camera is not None:
             cam = est.camera if tuple(est.camera.image_size) == (w, h) \

@@ -64,3 +64,17 @@ def test_mount_survey_file(tmp_path):
         Mount.from_file(f)
     with pytest.raises(ValueError, match="cannot read"):
         Mount.from_file(tmp_path / "missing.yaml")
+
+
+def test_the_calibrator_node_reads_its_mount_parameters(tmp_path):
+    from sportscal_ros.calibrator_node import mount_from_parameters
+    assert mount_from_parameters([0.0], 1.0, "") is None
+    m = mount_from_parameters([52.5, -40.0, 14.0], 0.5, "")
+    np.testing.assert_array_equal(m.center, [52.5, -40.0, 14.0])
+    assert m.tolerance_m == 0.5
+    f = tmp_path / "head.yaml"
+    f.write_text("center_m: [1.0, 2.0, 3.0]\n")
+    assert mount_from_parameters([0.0], 1.0, str(f)).name == "head"
+    for center, survey in (([52.5, -40.0], ""), ([1.0, 2.0, 3.0], str(f))):
+        with pytest.raises(ValueError, match="mount"):
+            mount_from_parameters(center, 1.0, survey)

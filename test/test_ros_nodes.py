@@ -206,15 +206,20 @@ def test_parameters_declared_with_descriptions_and_ranges(hog_db):
     from sportscal_ros.detector_node import DetectorNode
     ctx = Context()
     rclpy.init(context=ctx, args=["x", "--ros-args", "--params-file", str(PARAMS),
-                                  "-p", f"database:={hog_db}", "-p", "top_k:=8"])
+                                  "-p", f"database:={hog_db}", "-p", "top_k:=8",
+                                  "-p", "mount_center_m:=[52.5, -40.0, 14.0]",
+                                  "-p", "mount_tolerance_m:=0.5"])
     try:
         cal, det = CalibratorNode(context=ctx), DetectorNode(context=ctx)
         assert cal.get_parameter("sport").value == "soccer"
         assert cal.get_parameter("top_k").value == 8
         assert cal.calibrator.config.top_k == 8
+        np.testing.assert_array_equal(cal.calibrator.mount.center, [52.5, -40.0, 14.0])
+        assert cal.calibrator.mount.tolerance_m == 0.5
         assert det.get_parameter("detector").value == "classical"
         names = ["sport", "prior", "database", "feature", "confidence_threshold", "top_k",
-                 "compressed", "diagnostics_period_s", "tracking"]
+                 "compressed", "diagnostics_period_s", "tracking", "mount_center_m",
+                 "mount_tolerance_m", "mount_file"]
         for d in cal.describe_parameters(names):
             assert d.description, d.name
         (conf, top_k, period) = cal.describe_parameters(["confidence_threshold", "top_k",
