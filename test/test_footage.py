@@ -197,3 +197,35 @@ def test_trust_looks_at_the_picture(tiny_clip):
                               frame)
         assert est.ok is ok and est.reason == ("" if ok else NOT_IN_IMAGE)
         assert est.timing_ms["total"] > 1.0 and "image" in est.timing_ms
+
+
+def test_labelled_stills_give_their_cameras_and_positions(tmp_path):
+    """Three stills (main-side, behind the right goal, a degenerate label): the first two
+    fitted and placed at their prior positions, the behind-goal one as the twin the prior
+    holds (behind the left goal); the held-out still (index 0 of ``thirds``) left alone."""
+    from sportscal_core.footage.cameras import labelled_cameras
+    from sportscal_core.footage.manifest import Source
+    from sportscal_core.prior import load_prior
+
+    size = (960, 540)
+    cams = {"0": PTZCamera(2800.0, np.radians(10.0), np.radians(-11.0), [52.0, -18.0, 12.0],
+                           size),
+            "1": PTZCamera(2800.0, np.radians(25.0), np.radians(-11.0), [52.0, -18.0, 12.0],
+                           size),
+            "2": PTZCamera(2000.0, np.radians(-100.0), np.radians(-15.0),
+                           [105.0 + 36.0, 30.0, 15.0], size)}
+    ids = {"0": [8, 9, 10, 11, 48, 49], "1": [8, 9, 10, 11, 48, 49],
+           "2": [16, 17, 18, 19, 20, 21, 22, 23, 55]}
+    (tmp_path / "labels").mkdir()
+    for name, cam in cams.items():
+        cv2.imwrite(str(tmp_path / f"{name}.jpg"), np.zeros((size[1], size[0], 3), np.uint8))
+        _label_file(tmp_path / "labels" / f"{name}.txt", cam.homography, size, ids[name])
+    src = Source("x", "o/r", "0" * 40, "images", "soccer", "mixed", "grass", "", "thirds",
+                 labels="labels")
+    got = labelled_cameras(src, tmp_path, load_prior("soccer"), (105.0, 68.0))
+    assert [c.name for c in got] == ["1.jpg", "2.jpg"]
+    main, behind = got
+    assert main.position == "main_near" and behind.position == "behind_goal"
+    np.testing.assert_allclose(main.camera.center, [52.0, -18.0, 12.0], atol=0.05)
+    np.testing.assert_allclose(behind.camera.center, [-36.0, 38.0, 15.0], atol=0.05)
+    assert abs(main.focal_at_reference - 2800.0 * 1280 / 960) < 5
