@@ -27,6 +27,7 @@ from ..database import build_database
 from ..features import load_feature
 from ..fields import available_sports, load_template
 from ..metrics import iou_part
+from ..mount import Mount
 from ..pipeline import Calibrator
 from ..prior import DEFAULT_PRIOR, VenuePrior, load_prior
 from ..refine import visible_structure
@@ -46,6 +47,10 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help="mean: a database at the tested position's mean centre (the paper's "
                         "experiment); prior: one database of the whole prior, every position "
                         "by its share, that every position is searched in")
+    p.add_argument("--mount-error", type=float, metavar="M",
+                   help="calibrate each test camera with a known mount M m from its true "
+                        "centre (random direction; tolerance M): the first frame of a "
+                        "surveyed robotic head")
     p.add_argument("--fallback", default="default",
                    help="feature of a second database of the same poses, searched when the "
                         "first answer is not trusted: default (the sport's: hog-pca for "
@@ -109,46 +114,84 @@ def run(args: argparse.Namespace) -> int:
         for noise in [None] + list(args.noise or []):
             print(f"\n== {'clean edges' if noise is None else f'noise {noise}'} ==")
             rows, timings = _evaluate(cal, cams, dist, template, noise,
-                                      np.random.default_rng(args.seed + 11))
+                                      np.random.default_rng(args.seed + 11), args.mount_error)
             r = np.array(rows, dtype=np.float64)
             tag = feature.name if cal.fallback is None else \
                 f"{feature.name}+{cal.fallback.feature.name}"
             _report(r, timings, args, f"{name}_{tag}", noise)
             near = r[:, 0] <= 5.0
             found = prior.position_of(r[:, 6:9]) == prior.position_names.index(name)
+            trusted = near & (r[:, 4] > 0)
             summary.append((name, noise or "clean", int(near.sum()),
                             outcome_line(r[near, 3], r[near, 4] > 0),
-                            100 * found[near & (r[:, 4] > 0)].mean()
-                            if (near & (r[:, 4] > 0)).any() else float("nan")))
-    print(f"\n== per position, |d| <= 5 m (database: {args.database}) ==")
-    for name, noise, n, line, found in summary:
+                            100 * found[trusted].mean() if trusted.any() else float("nan"),
+                            physical_line(r[trusted, 9:13])))
+    mount = "" if args.mount_error is None else f", a mount {args.mount_error:g} m off"
+    print(f"\n== per position, |d| <= 5 m (database: {args.database}{mount}) ==")
+    for name, noise, n, line, found, physical in summary:
         print(f"{name:>16} {noise:>6} {n:5d}: {line}; trusted poses placed at this position "
-              f"{found:.1f} %")
+              f"{found:.1f} %; trusted: {physical}")
     return 0
 
 
+def physical_line(err: np.ndarray) -> str:
+    """Median and p95 of the camera's errors (n, 4: position m, |pan|, |tilt| deg, |focal|
+    share)."""
+    if not len(err):
+        return "no trusted frames"
+    med, p95 = np.median(err, axis=0), np.percentile(err, 95, axis=0)
+    return (f"position {med[0]:.2f} / {p95[0]:.2f} m, pan {med[1]:.3f} / {p95[1]:.3f} deg, "
+            f"tilt {med[2]:.3f} / {p95[2]:.3f} deg, focal {100 * med[3]:.2f} / "
+            f"{100 * p95[3]:.2f} % (median / p95)")
+
+
+def _with_mount(cal: Calibrator, mount: Mount) -> Calibrator:
+    """``cal`` (and its fallback) with a known mount."""
+    fallback = None if cal.fallback is None else _with_mount(cal.fallback, mount)
+    return Calibrator(cal.database, cal.feature, cal.template, cal.config, cal.detector,
+                      fallback, mount)
+
+
 def _evaluate(cal: Calibrator, cams, dist: np.ndarray, template, noise: str | None,
-              rng: np.random.Generator) -> tuple[list, list]:
+              rng: np.random.Generator, mount_error: float | None = None
+              ) -> tuple[list, list]:
     """Per test camera (|d|, informative, retrieval IoU_part, refined IoU_part, ok, camera vs
-    output homography IoU_part, the estimated centre x, y, z m) and the calibrator's
-    timings."""
+    output homography IoU_part, the estimated centre x, y, z m, its errors: position m, |pan|,
+    |tilt| deg, |focal| share) and the calibrator's timings. ``mount_error``: each camera is
+    calibrated with a mount that far (m) from its centre, in a random direction."""
     rect = (0.0, 0.0, template.length, template.width)
     rows, timings = [], []
     for i in range(len(cams)):
         h_true = cams[i].homography
         edges = synthetic_edges(h_true, template, rng=rng, noise=noise)
         informative = visible_structure(template, h_true, FRAME_SIZE) >= 3
-        retrieved = cal.candidates(edges, FRAME_SIZE)[0].homography
-        est = cal.calibrate(edges)
+        one = cal
+        if mount_error is not None:
+            off = rng.normal(size=3)
+            one = _with_mount(cal, Mount(cams[i].center + mount_error * off / np.linalg.norm(off),
+                                         mount_error))
+        retrieved = one.candidates(edges, FRAME_SIZE)[0].homography
+        est = one.calibrate(edges)
         refined = iou_part(est.homography, h_true, FRAME_SIZE, rect) \
             if est.homography is not None else 0.0
         agree = iou_part(est.camera.homography, est.homography, FRAME_SIZE, rect) \
             if est.camera is not None and est.homography is not None else np.nan
         center = est.camera.center if est.camera is not None else np.full(3, np.nan)
         rows.append((dist[i], informative, iou_part(retrieved, h_true, FRAME_SIZE, rect),
-                     refined, est.ok, agree, *center))
+                     refined, est.ok, agree, *center, *camera_errors(est.camera, cams[i])))
         timings.append(est.timing_ms)
     return rows, timings
+
+
+def camera_errors(cam, truth) -> tuple[float, float, float, float]:
+    """(position m, |pan| deg, |tilt| deg, |focal| share) of ``cam`` against ``truth``;
+    NaN without a camera."""
+    if cam is None:
+        return (np.nan,) * 4
+    dpan = np.angle(np.exp(1j * (cam.pan - truth.pan)))
+    return (float(np.linalg.norm(cam.center - truth.center)), float(np.degrees(abs(dpan))),
+            float(np.degrees(abs(cam.tilt - truth.tilt))),
+            float(abs(cam.focal_length / truth.focal_length - 1)))
 
 
 def _report(r: np.ndarray, timings: list, args: argparse.Namespace, tag: str,
