@@ -34,6 +34,16 @@ BASE_TILT_LEVEL = -np.pi / 2
 ImageSize = tuple[int, int]
 """(width, height) in pixels."""
 
+REFERENCE_WIDTH_PX = 1280
+"""Pixel sizes in settings and thresholds (line widths, tolerances, truncations, lengths) are
+given for a frame this wide and scale with a frame's width (:func:`at_width`)."""
+
+
+def at_width(px: float, width: float) -> float:
+    """``px`` given for a :data:`REFERENCE_WIDTH_PX`-wide frame, for a frame ``width`` px
+    wide."""
+    return px * width / REFERENCE_WIDTH_PX
+
 
 def _passive_rotation(a: np.ndarray | float, i: int, j: int) -> np.ndarray:
     """Passive rotation by ``a`` rad in the (i, j) plane: R_ii = R_jj = c, R_ij = s,
@@ -183,10 +193,11 @@ class PTZCamera:
 
     @property
     def horizon_roll(self) -> float:
-        """Rotation of the image about the optical axis against a level horizon (rad): the
-        elevation of the camera's x axis (with the roll about the optical axis, this is
-        ``roll`` itself up to the tilt's foreshortening)."""
-        return float(np.arcsin(np.clip(self.R[0, 2], -1.0, 1.0)))
+        """Rotation of the picture about the optical axis against a level horizon (rad,
+        (-pi, pi], the sign of ``roll``): with the roll about the optical axis, ``roll`` itself
+        for a camera with the field below it; near +-pi for one upside down."""
+        r = self.R
+        return float(np.arctan2(-r[0, 2], -r[1, 2]))
 
     @property
     def P(self) -> np.ndarray:  # noqa: N802

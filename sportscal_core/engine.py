@@ -43,6 +43,8 @@ from typing import Any, Iterator, Sequence
 import cv2
 import numpy as np
 
+from .camera import at_width
+
 __all__ = [
     "SIMPLIFY_TOL_M",
     "default_line_width_px",
@@ -58,7 +60,7 @@ __all__ = [
 SHIFT = 4  # fractional bits of the fixed-point coordinates handed to OpenCV (1/16 px)
 _ONE = float(1 << SHIFT)
 W_EPS = 1e-9  # near plane on w after scaling H so that max|H| = 1
-_REF_WIDTH = 320  # default line width is 1 px at this image width
+DEFAULT_LINE_WIDTH_PX = 4.0  # at the reference width (1 px at the 320 px feature input)
 _CHUNK = 48  # cameras per vectorised chunk (keeps (chunk, P, 5) float64 in cache)
 SIMPLIFY_TOL_M = 1e-3  # template polylines are thinned (Douglas-Peucker) to this deviation, m
 
@@ -216,8 +218,9 @@ def _strip_polygons(p: np.ndarray, hw: float) -> list[np.ndarray]:
 
 
 def default_line_width_px(image_size: Sequence[int]) -> int:
-    """Default constant line width (px): 1 px at 320 px image width, proportional otherwise."""
-    return max(1, int(round(image_size[0] / _REF_WIDTH)))
+    """Default constant line width (px): :data:`DEFAULT_LINE_WIDTH_PX` at the reference width
+    (1 px at the feature's 320 px input), proportional otherwise."""
+    return max(1, int(round(at_width(DEFAULT_LINE_WIDTH_PX, image_size[0]))))
 
 
 def _as_batch(H: np.ndarray) -> tuple[np.ndarray, bool]:

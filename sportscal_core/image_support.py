@@ -20,12 +20,11 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 
-from .camera import apply_homography, front_of_camera
+from .camera import apply_homography, at_width, front_of_camera
 from .fields import FieldTemplate
 
 __all__ = ["ImageSupport", "RidgeImage", "frame_support", "image_support"]
 
-_REF_WIDTH = 1280.0
 _SPACING_M = 0.5
 _EDGE_MARGIN_PX = 4
 
@@ -49,7 +48,7 @@ class RidgeImage:
             raise ValueError(f"need a BGR (h, w, 3) or mono (h, w) frame, got {image.shape}")
         h, w = image.shape[:2]
         self.size = (w, h)
-        self.sigma = float(sigma_px or max(0.8, 1.5 * w / _REF_WIDTH))
+        self.sigma = float(sigma_px or max(0.8, at_width(1.5, w)))
         lum = (image if image.ndim == 2 else cv2.cvtColor(image, cv2.COLOR_BGR2GRAY)
                ).astype(np.float32)
         lum = cv2.GaussianBlur(lum, (0, 0), self.sigma)

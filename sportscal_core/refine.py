@@ -37,7 +37,7 @@ import numpy as np
 
 from .alignment_kernel import (CAMERA, HOMOGRAPHY, align_batch, lm_batch,
                                points_near_view, ptz_homographies)
-from .camera import CameraBatch, PTZCamera
+from .camera import CameraBatch, PTZCamera, at_width
 from .engine import render_edges, truncated_distance
 from .fields import FieldTemplate
 
@@ -222,7 +222,7 @@ class DistancePyramid(Sequence[DistanceLevel]):
         lh = max(1, round(h * lw / w))
         small = self.resized((lw, lh))
         binary = (small >= 48).astype(np.uint8) * 255
-        trunc = cfg.truncation_px[index] * lw / 1280.0
+        trunc = at_width(cfg.truncation_px[index], lw)
         # the 5x5 chamfer distance is within ~2 % of the exact one (< 0.3 px inside the
         # truncation) and runs in half the time on one thread
         dist = truncated_distance(binary, trunc, precise=False)
@@ -284,7 +284,7 @@ class _LevelProblem:
         1280-wide frame, at most the level's): a tighter truncation than the level's."""
         self.level, self.model, self.config = level, model, config
         self.truncation = level.truncation if truncation_px is None else \
-            min(level.truncation, truncation_px * level.size[0] / 1280.0)
+            min(level.truncation, at_width(truncation_px, level.size[0]))
         if budget is None:
             budget = (config.max_model_points[index], config.max_observed_points[index])
         self.max_points = budget[0]
@@ -335,7 +335,7 @@ class _LevelProblem:
         sums what the aligned polylines (>= ``min_length_m`` aligned) pin down: 1 per
         straight line, 2 per curve (a homography needs about 3). ``counted``: which observed
         edge pixels the recall counts (default all; not those on a goal or net)."""
-        inlier = self.config.inlier_px * self.level.size[0] / 1280.0
+        inlier = at_width(self.config.inlier_px, self.level.size[0])
         aligned = res.rf < inlier
         prec = aligned.sum(1) / np.maximum(res.n_in, 1)
         rb = res.rb if counted is None else res.rb[:, counted]
@@ -355,7 +355,7 @@ class _LevelProblem:
         owner = self.owner[vis]
         n_poly = len(self.model.structure)
         seen = np.bincount(owner, minlength=n_poly)
-        inlier = self.config.inlier_px * self.level.size[0] / 1280.0
+        inlier = at_width(self.config.inlier_px, self.level.size[0])
         on_edge = np.bincount(owner[rf[vis] < inlier], minlength=n_poly)
         weak = np.flatnonzero((seen > 1) & (on_edge < self.config.missing_support * seen))
         if not len(weak):
@@ -363,7 +363,7 @@ class _LevelProblem:
         q = self.points[vis] @ m.T
         u = q[:, :2] / q[:, 2:3]
         return float(max(np.hypot(*np.ptp(u[owner == k], axis=0)) for k in weak)
-                     * 1280.0 / self.level.size[0])
+                     / at_width(1.0, self.level.size[0]))
 
 
 @dataclass(frozen=True)
@@ -493,7 +493,7 @@ def _structure_mask(cam: PTZCamera, template: FieldTemplate, level: DistanceLeve
     camera."""
     w, h = level.size
     mask = np.zeros((h, w), np.uint8)
-    tol = max(1, int(np.ceil(config.unexplained_tol_px * w / 1280.0)))
+    tol = max(1, int(np.ceil(at_width(config.unexplained_tol_px, w))))
     for corners in template.structures():
         q = corners @ cam.P[:, :3].T + cam.P[:, 3]
         if not (q[:, 2] > 0).all():
@@ -511,7 +511,7 @@ def _unexplained_stretch(level: DistanceLevel, template: FieldTemplate, m: np.nd
     under the level homography ``m``, not counting those on a goal or the net (``solids``:
     :func:`_structure_mask`)."""
     w, h = level.size
-    to_1280 = 1280.0 / w
+    to_1280 = 1.0 / at_width(1.0, w)
     model = render_edges(m, template, (w, h), line_width_px=1.0, antialias=False)
     far = truncated_distance(model, 255.0) > config.unexplained_tol_px / to_1280
     if solids is not None:

@@ -49,9 +49,8 @@ def test_pan_right_and_tilt_down_signs():
 
 
 def test_horizon_roll_is_the_picture_rotation():
-    """Level base: a level horizon at any pan and tilt. Roll r turns the picture about the
-    optical axis at any pan (behind a goal as on the main camera): the horizon's slope is
-    arcsin(sin r cos tilt)."""
+    """Level base: a level horizon at any pan and tilt. Roll r turns the picture by r about
+    the optical axis at any pan (behind a goal as on the main camera); upside down: pi."""
     r = np.radians(2.0)
     for pan in np.radians([-60.0, 0.0, 35.0, 90.0]):
         level = PTZCamera(2000.0, pan, np.radians(-15.0), [0.0, -40.0, 15.0], (1280, 720))
@@ -59,8 +58,9 @@ def test_horizon_roll_is_the_picture_rotation():
     for pan_deg in (0.0, 45.0, 90.0, 180.0):
         cam = PTZCamera(2000.0, np.radians(pan_deg), np.radians(-15.0), [0.0, -40.0, 15.0],
                         (1280, 720), r)
-        assert abs(cam.horizon_roll) == pytest.approx(
-            np.arcsin(np.cos(np.radians(15.0)) * np.sin(r)), abs=1e-12)
+        assert cam.horizon_roll == pytest.approx(r, abs=1e-12)
+    flipped = PTZCamera(2000.0, np.pi, np.radians(-15.0), [0.0, -40.0, 15.0], (1280, 720), np.pi)
+    assert abs(flipped.horizon_roll) == pytest.approx(np.pi, abs=1e-9)
 
 
 def test_rotation_angle_round_trip():

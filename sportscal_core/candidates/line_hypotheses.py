@@ -146,7 +146,7 @@ class LineHypothesisSource:
         cams = np.column_stack([f, pan, tilt, roll, np.broadcast_to(center, (len(f), 3))])
         keep = (pan >= self.pan_range[0]) & (pan <= self.pan_range[1]) & \
             (tilt >= self.tilt_range[0]) & (tilt <= self.tilt_range[1]) & \
-            (np.abs(np.arcsin(np.clip(rot[:, 0, 2], -1, 1))) <= self.max_roll)
+            (np.abs(np.arctan2(-rot[:, 0, 2], -rot[:, 1, 2])) <= self.max_roll)
         segs = np.tile(np.stack([li, lj], 1), (2, 1))
         marks = np.tile(tp, (2, 1))
         keep[keep] &= self.position.keeps(cams[keep] * np.r_[to_prior, np.ones(6)])

@@ -7,6 +7,7 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 
+from ..camera import at_width
 from ..refine import DistancePyramid
 
 ANGLES = 180
@@ -46,7 +47,7 @@ def find_lines(levels: DistancePyramid, max_lines: int = 10, min_length_px: floa
     if lit is None:
         return ImageLines(np.zeros((0, 3)), np.zeros((0, 2, 2)), np.zeros(0))
     pts = lit.reshape(-1, 2).astype(np.float64) + 0.5
-    to_level = lw / 1280.0
+    to_level = at_width(1.0, lw)
     if len(pts) > max_pixels:
         pts = pts[::-(-len(pts) // max_pixels)]
     theta = (np.arange(ANGLES) + 0.5) * np.pi / ANGLES

@@ -55,12 +55,12 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 
+from ..camera import REFERENCE_WIDTH_PX
 from .base import Detection, validate_image
 from .surface_colours import SurfaceColours, fit_surface_colours
 
 __all__ = ["ClassicalParams", "ClassicalDetector"]
 
-_REF_WIDTH = 1280.0
 
 
 @dataclass(frozen=True)
@@ -195,7 +195,7 @@ class ClassicalDetector:
         t2 = time.perf_counter()
 
         band, r0 = self._markings(small, tiny, surf_s, surf_w, colours, lab,
-                                    ww / _REF_WIDTH)
+                                    ww / REFERENCE_WIDTH_PX)
         t3 = time.perf_counter()
 
         # the markings live in a band of rows (zero above and below it): upsample the band only

@@ -38,7 +38,7 @@ import cv2
 import numpy as np
 import torch
 
-from ..camera import CameraBatch
+from ..camera import REFERENCE_WIDTH_PX, CameraBatch, at_width
 from ..engine import render_edges
 from .siamese import DEFAULT_CHANNELS, INPUT_SIZE, SiameseBranch, images_to_tensor, save_siamese
 from ..torch_files import load_torch_dict
@@ -51,10 +51,9 @@ SIMILAR_PAN_DEG = 1.0
 SIMILAR_TILT_DEG = 0.5
 SIMILAR_FOCAL_PX = 30.0
 """Similarity thresholds of the paper (Sec. IV); the focal one is px at 1280 px image width."""
-_REF_WIDTH = 1280.0
 
 
-def similar(a: np.ndarray, b: np.ndarray, image_width: float = _REF_WIDTH,
+def similar(a: np.ndarray, b: np.ndarray, image_width: float = REFERENCE_WIDTH_PX,
             pan_deg: float = SIMILAR_PAN_DEG, tilt_deg: float = SIMILAR_TILT_DEG,
             focal_px: float = SIMILAR_FOCAL_PX) -> np.ndarray:
     """(N,) bool: cameras ``a`` and ``b`` (N, 7) (``CameraBatch.as_array``) count as similar.
@@ -68,7 +67,7 @@ def similar(a: np.ndarray, b: np.ndarray, image_width: float = _REF_WIDTH,
     dtilt = np.abs(a[:, 2] - b[:, 2])
     df = np.abs(a[:, 0] - b[:, 0])
     return ((dpan < np.radians(pan_deg)) & (dtilt < np.radians(tilt_deg))
-            & (df < focal_px * image_width / _REF_WIDTH))
+            & (df < at_width(focal_px, image_width)))
 
 
 # --------------------------------------------------------------------------- augmentation
@@ -147,7 +146,7 @@ class PairSampler:
         self.thick_prob, self.aliased_prob = thick_prob, aliased_prob
         self.width = float(prior.image_size[0])
         self.thresholds = (np.radians(SIMILAR_PAN_DEG), np.radians(SIMILAR_TILT_DEG),
-                           SIMILAR_FOCAL_PX * self.width / _REF_WIDTH)
+                           at_width(SIMILAR_FOCAL_PX, self.width))
 
     def cameras(self, n: int, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray,
                                                                     np.ndarray]:

@@ -11,15 +11,13 @@ from pathlib import Path
 
 import numpy as np
 
-from ..camera import CameraBatch, PTZCamera
+from ..camera import REFERENCE_WIDTH_PX, CameraBatch, PTZCamera
 from ..camera_fit import fit_camera
 from ..mount import half_turn
 from ..prior import VenuePrior
 from .frames import frame_paths, read_frames
 from .manifest import Source
 
-REFERENCE_WIDTH = 1280
-"""Focal lengths are reported for a picture this wide (the priors' image size)."""
 MIN_HEIGHT_M, MIN_FOCAL_PX, MAX_DOWN_DEG = 2.0, 300.0, 60.0
 """A fit with its centre lower, a shorter focal length (at the reference width) or looking
 down more steeply than this is no broadcast camera: labels too few or too nearly collinear
@@ -36,8 +34,8 @@ class LabelledCamera:
 
     @property
     def focal_at_reference(self) -> float:
-        """px, for a picture :data:`REFERENCE_WIDTH` wide."""
-        return self.camera.focal_length * REFERENCE_WIDTH / self.camera.image_size[0]
+        """px, for a picture :data:`REFERENCE_WIDTH_PX` wide."""
+        return self.camera.focal_length * REFERENCE_WIDTH_PX / self.camera.image_size[0]
 
 
 def labelled_cameras(source: Source, folder: Path, prior: VenuePrior,
@@ -89,5 +87,5 @@ def position_summary(cameras: list[LabelledCamera]) -> list[str]:
                      f"std {np.round(centre.std(0), 1)}, min {np.round(centre.min(0), 1)}, "
                      f"max {np.round(centre.max(0), 1)}; pan {pan.min():.1f}..{pan.max():.1f} "
                      f"deg, tilt {tilt.min():.1f}..{tilt.max():.1f} deg, focal "
-                     f"{f.min():.0f}..{f.max():.0f} px at {REFERENCE_WIDTH} wide")
+                     f"{f.min():.0f}..{f.max():.0f} px at {REFERENCE_WIDTH_PX} wide")
     return lines

@@ -28,7 +28,7 @@ from typing import Any
 import cv2
 import numpy as np
 
-from ..camera import PTZCamera
+from ..camera import PTZCamera, at_width
 from ..engine import render_edges, render_surface_mask
 from ..fields import load_template
 from . import actors, effects, stadium
@@ -223,7 +223,7 @@ def render_broadcast_frame(camera: PTZCamera, template: Any, rng: np.random.Gene
     if style is None:
         style = FrameStyle.sample(template.sport, rng)
     w, h = camera.image_size
-    scale = w / 1280.0
+    scale = at_width(1.0, w)
     H = camera.homography
     P = camera.P
     cs = 0.5 if (w >= 640 and w % 2 == 0 and h % 2 == 0) else 1.0

@@ -16,6 +16,7 @@ from typing import Any
 import cv2
 import numpy as np
 
+from ..camera import at_width
 from .geometry import fill, plane_homography, project_polygon, rdp, render_patch
 from .style import BOARD_WORDS, FrameStyle
 from .surface import SHADE_ONE
@@ -278,7 +279,7 @@ def draw_overlay(img: np.ndarray, occ: np.ndarray, style: FrameStyle, rng: np.ra
     if not style.overlay:
         return
     h, w = img.shape[:2]
-    s = w / 1280.0
+    s = at_width(1.0, w)
     bw, bh = int(300 * s), int(34 * s)
     x0 = int(40 * s) if style.overlay_corner == 0 else w - int(40 * s) - bw
     y0 = int(28 * s)
