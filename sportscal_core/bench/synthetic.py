@@ -43,10 +43,12 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--max-distance", type=float, default=10.0, help="largest |d|, m")
     p.add_argument("--position", help="camera position of the prior to test (default: "
                                       "every position in turn)")
-    p.add_argument("--database", choices=("mean", "prior"), default="mean",
+    p.add_argument("--database", choices=("mean", "prior", "default"), default="mean",
                    help="mean: a database at the tested position's mean centre (the paper's "
-                        "experiment); prior: one database of the whole prior, every position "
-                        "by its share, that every position is searched in")
+                        "experiment); prior: one database (--db-size) of the whole prior, "
+                        "every position by its share, that every position is searched in; "
+                        "default: the sport's cached default databases (what the product "
+                        "searches)")
     p.add_argument("--mount-error", type=float, metavar="M",
                    help="calibrate each test camera with a known mount M m from its true "
                         "centre (random direction; tolerance M): the first frame of a "
@@ -104,7 +106,10 @@ def run(args: argparse.Namespace) -> int:
     if unknown:
         raise ValueError(f"prior {prior.name} has no position {sorted(unknown)}; it has "
                          f"{', '.join(prior.position_names)}")
-    shared = _calibrator(prior, template, feature, args) if args.database == "prior" else None
+    shared = (_calibrator(prior, template, feature, args) if args.database == "prior"
+              else CalibratorSetup(args.sport, prior=args.prior, detector=None,
+                                   fallback=args.fallback).loaded()
+              if args.database == "default" else None)
     summary = []
     for name in names:
         position = prior.positions[prior.position_names.index(name)]
