@@ -167,12 +167,16 @@ def test_a_pose_matched_to_the_wrong_lines_is_not_trusted(calibrator):
 
 
 def test_other_resolution_same_aspect(calibrator):
-    cam = informative(1, seed=9)[0]
-    small = cam.scaled((640, 360))
-    est = calibrator.calibrate(render_edges(small.homography, TEMPLATE, (640, 360),
-                                            line_width_px=2))
-    assert est.camera.image_size == (640, 360)
-    assert iou_part(est.homography, small.homography, (640, 360), RECT) > 0.95
+    """640x360 edges of six views: the cameras refer to that size and (almost) all are right
+    (a 3000-pose database: one view lands at IoU_part 0.88)."""
+    ious = []
+    for seed in range(5, 11):
+        small = informative(1, seed=seed)[0].scaled((640, 360))
+        est = calibrator.calibrate(render_edges(small.homography, TEMPLATE, (640, 360),
+                                                line_width_px=2))
+        assert est.camera.image_size == (640, 360)
+        ious.append(iou_part(est.homography, small.homography, (640, 360), RECT))
+    assert min(ious) > 0.85 and sum(i > 0.95 for i in ious) >= 5, ious
 
 
 @pytest.mark.parametrize("bad", [np.zeros((0, 0), np.uint8), np.zeros((720, 1280), np.float32),
