@@ -421,3 +421,20 @@ def lm_batch(kind, params, centers, m0, camera, problem, iterations):
             if not gain > 1e-3 * c:
                 break
     return out, cost
+
+
+@nb.njit(cache=True, nogil=True)
+def camera_normal_equations(p, center, camera, problem):
+    """(cost, J^T W J (9, 9), J^T W r (9) w.r.t. vec(M), dvec(M)/dp (9, P)) of the robust
+    cost at PTZ parameters p (log f, pan, tilt, roll [, centre]; ``center`` (3,) when p has
+    no centre): what :func:`lm_batch` solves with, at p itself (camera and problem as there).
+    D^T (J^T W J) D and D^T J^T W r are the Gauss-Newton matrix and gradient in p."""
+    n, k = problem[0].shape[0], problem[2].shape[0]
+    rf, rb = np.empty(n), np.empty(k)
+    jtj, jtr = np.empty((9, 9)), np.empty(9)
+    vi, m = np.empty((3, 3)), np.empty((3, 3))
+    d = np.empty((9, p.shape[0]))
+    _model(CAMERA, p, center, m, camera, m)
+    cost, _ = _align_one(m, problem, -1, True, vi, rf, rb, jtj, jtr)
+    _model_jacobian(CAMERA, p, center, m, camera, d)
+    return cost, jtj, jtr, d

@@ -78,6 +78,43 @@ class CameraEstimate:
     recall: float = 0.0
     timing_ms: dict = field(default_factory=dict)
     state: str = "relocalising"         # how it was found (single frames: relocalising)
+    covariance: np.ndarray | None = None
+    """(7, 7) covariance of the camera's (pan, tilt, roll, ln f, centre x, y, z): rad^2 for
+    the angles, relative for the focal length (the variance of ln f is (sigma_f / f)^2, the
+    same at any image size), m^2 for the centre; from the refinement's normal equations
+    scaled by the residual variance (:mod:`~sportscal_core.uncertainty`), with the centre
+    free or held as the frame was solved (held: its rows and columns are 0). None without a
+    camera."""
+
+    @property
+    def ptz_covariance(self) -> np.ndarray | None:
+        """(3, 3) covariance of (pan rad, tilt rad, ln f) (:attr:`covariance`)."""
+        return None if self.covariance is None else self.covariance[np.ix_(PTZ, PTZ)]
+
+    @property
+    def ptz_sigma(self) -> tuple[float, float, float] | None:
+        """Standard deviations of pan (rad), tilt (rad) and the focal length (relative,
+        sigma_f / f)."""
+        c = self.ptz_covariance
+        return None if c is None else tuple(float(v) for v in np.sqrt(np.diag(c)))
+
+
+PTZ = [0, 1, 3]
+"""Indices of pan, tilt and ln f in :attr:`CameraEstimate.covariance`."""
+CAMERA_ORDER = [1, 2, 3, 0]
+"""Alignment covariance order (log f, pan, tilt, roll) -> (pan, tilt, roll, ln f)."""
+
+
+def estimate_covariance(alignment_covariance: np.ndarray | None) -> np.ndarray | None:
+    """The :attr:`CameraEstimate.covariance` (7, 7) of an :attr:`Alignment.covariance`
+    ((P, P) over log f, pan, tilt, roll [, centre])."""
+    if alignment_covariance is None:
+        return None
+    c = np.asarray(alignment_covariance, dtype=np.float64)
+    order = CAMERA_ORDER + list(range(4, len(c)))
+    out = np.zeros((7, 7))
+    out[:len(c), :len(c)] = c[np.ix_(order, order)]
+    return out
 
 
 class Calibrator:
@@ -185,7 +222,7 @@ class Calibrator:
         ok, reason, conf = (self.judge(a) if previous is None
                             else self.trust.judge_tracked(a, previous))
         return CameraEstimate(ok, reason, conf, a.homography, a.camera, a.precision, a.recall,
-                              timing, state)
+                              timing, state, estimate_covariance(a.covariance))
 
     def relocalise(self, edges: np.ndarray, levels: DistancePyramid
                    ) -> tuple[Alignment, float]:

@@ -40,6 +40,7 @@ from .alignment_kernel import (CAMERA, HOMOGRAPHY, align_batch, lm_batch,
 from .camera import CameraBatch, PTZCamera
 from .engine import render_edges, truncated_distance
 from .fields import FieldTemplate
+from .uncertainty import camera_covariance
 
 FIELD_MAP_RESOLUTION_M = 0.05
 POINT_SPACING_M = 0.5
@@ -157,6 +158,10 @@ class Alignment:
     unexplained_px: float = 0.0   # longest stretch of observed edges no marking explains,
     #                               measured only when a missing line is long enough
     contradicted: bool = False    # both long enough: matched to the wrong lines
+    covariance: np.ndarray | None = None
+    """(P, P) covariance of the camera's log f, pan, tilt, roll (rad) and, when its last
+    stage freed the centre, centre (m) (P = 7, else 4), on the finest level
+    (:func:`~sportscal_core.uncertainty.camera_covariance`)."""
 
 
 def observe(edges: np.ndarray, config: RefineConfig = RefineConfig()) -> "DistancePyramid":
@@ -402,6 +407,29 @@ def evaluate(levels: Sequence[DistanceLevel], template: FieldTemplate, hs: np.nd
     return prob.align(m).cost
 
 
+@dataclass(frozen=True)
+class ViewProblem:
+    """One frame's alignment problem on the finest level around a camera's view, as the
+    compiled kernels take it (for fits over several frames: :mod:`~sportscal_core.center_fit`)."""
+
+    problem: tuple  # the kernels' view of the level (see :func:`align_batch`)
+    camera: np.ndarray  # (4,) cx, cy (full-res px), level scale, base tilt (rad)
+
+
+def view_problem(levels: Sequence[DistanceLevel], template: FieldTemplate, cam: PTZCamera,
+                 config: RefineConfig = RefineConfig()) -> ViewProblem:
+    """The finest level's problem of an edge image (its pyramid) with the template points
+    near ``cam``'s view (full-resolution camera)."""
+    finest = len(levels) - 1
+    level = levels[finest]
+    prob = _LevelProblem(level, template_model(template), config, finest)
+    camera = np.array([cam.image_size[0] / 2.0, cam.image_size[1] / 2.0, level.scale,
+                       cam.base_tilt])
+    params = np.array([[np.log(cam.focal_length), cam.pan, cam.tilt, cam.roll, *cam.center]])
+    prob.restrict_to_view(ptz_homographies(params, np.zeros((0, 3)), *camera))
+    return ViewProblem(prob.problem, camera)
+
+
 def _polish_acceptable(polished: np.ndarray, camera: np.ndarray, points: np.ndarray,
                        size: tuple[int, int], max_area_change: float) -> bool:
     """Whether a polished homography (3, 3) still describes the camera's view: the points
@@ -458,9 +486,11 @@ def refine(levels: Sequence[DistanceLevel], template: FieldTemplate,
     level = levels[finest]
     prob = _LevelProblem(level, model, config, finest)
     s = np.diag([level.scale, level.scale, 1.0])
-    m = ptz_homographies(params[:1], np.zeros((0, 3)), frame[0] / 2.0, frame[1] / 2.0,
-                         level.scale, frame[2])
+    camera = (frame[0] / 2.0, frame[1] / 2.0, level.scale, frame[2])
+    m = ptz_homographies(params[:1], np.zeros((0, 3)), *camera)
     prob.restrict_to_view(m)
+    last_free = bool(config.tight_truncation_px) or config.schedule[-1][3]
+    covariance = camera_covariance(prob.problem, p, camera, config.free_center and last_free)
     if config.polish_iterations:
         d, _ = prob.search(HOMOGRAPHY, np.zeros((1, 8)), config.polish_iterations, m0=m)
         polished = m @ (np.eye(3) + np.append(d[0], 0.0).reshape(3, 3))
@@ -477,7 +507,7 @@ def refine(levels: Sequence[DistanceLevel], template: FieldTemplate,
     return Alignment(h / np.linalg.norm(h), cam, float(precision[0]), float(recall[0]),
                      float(res.cost[0]), int(n_vis[0]), int(structure[0]), missing,
                      unexplained, bool(missing >= config.missing_line_px
-                                       and unexplained >= config.unexplained_px))
+                                       and unexplained >= config.unexplained_px), covariance)
 
 
 def _net_outline(cam: PTZCamera, template: FieldTemplate, scale: float) -> np.ndarray | None:

@@ -18,10 +18,12 @@ a right pose do not jump a line; a relocalised frame still has to pass it): the 
 
 The centre of a broadcast camera does not move during a match, and a programme cuts between
 a few such cameras. Once enough consecutive frames of one camera were tracked with high
-confidence, their median centre is fixed for that camera; from then on its frames, tracked or
-relocalised (a cut back to it), solve only f, pan, tilt and roll (steadier: the centre and
-pan trade off against each other when both are free). With a ``center_file`` the fixed
-centres are stored and a restart starts from them.
+confidence, one centre is fitted to all of them (:mod:`~sportscal_core.center_fit`: in one
+frame centre, pan and zoom trade off, over frames at other pan, tilt and zoom they do not)
+and fixed for that camera; from then on its frames, tracked or relocalised (a cut back to
+it), solve only f, pan, tilt and roll, and its confident frames keep being collected and the
+centre fitted again every ``center_refit_frames``. With a ``center_file`` the fixed centres
+are stored (after every fit) and a restart starts from them.
 """
 from __future__ import annotations
 
@@ -33,8 +35,9 @@ from pathlib import Path
 import numpy as np
 
 from .camera import PTZCamera
+from .center_fit import CenterSamples
 from .pipeline import Calibrator, CameraEstimate
-from .refine import Alignment, RefineConfig, observe, refine
+from .refine import Alignment, DistancePyramid, RefineConfig, observe, refine
 
 TRACKING = "tracking"
 RELOCALISING = "relocalising"
@@ -53,8 +56,11 @@ class TrackerConfig:
         max_observed_points=(100, 800)))
     """Refinement from the previous frame: the finest level only."""
     center_frames: int = 25
-    """Consecutive high-confidence frames of one camera before its centre is fixed (0: never
-    fix centres)."""
+    """Consecutive high-confidence frames of one camera before its centre is fitted and fixed
+    (0: never fix centres)."""
+    center_refit_frames: int = 25
+    """A fixed centre is fitted again after every this many more high-confidence frames of
+    its camera (0: never)."""
     center_confidence: float = 0.8
     """Frames at least this confident feed the centre estimate."""
     same_camera_m: float = 5.0
@@ -80,9 +86,9 @@ class Tracker:
             self.centers = load_centers(self.center_file)
         self._previous: PTZCamera | None = None
         self._misses = 0  # refused frames in a row since the last trusted one
-        self._track_center: np.ndarray | None = None  # fixed centre of the tracked camera
-        self._pending: list[np.ndarray] = []  # centres of the current, not yet fixed camera
-
+        self._track_index: int | None = None  # index of the tracked camera's fixed centre
+        self._pending = CenterSamples(calibrator.template)  # the camera without one yet
+        self._samples: dict[int, CenterSamples] = {}  # frames of each fixed centre
     @property
     def center(self) -> np.ndarray | None:
         """The first fixed centre (the first camera that was tracked long enough)."""
@@ -96,24 +102,32 @@ class Tracker:
 
     def reset(self) -> None:
         """Forget the previous pose (e.g. on a known cut); fixed centres are kept."""
-        self._previous = self._track_center = None
-        self._pending = []
+        self._previous = self._track_index = None
+        self._pending = CenterSamples(self.calibrator.template)
         self._misses = 0
 
     def _miss(self) -> None:
         """A refused frame: keep the last trusted pose for up to ``hold_frames`` of them."""
         self._misses += 1
         if self._misses > self.config.hold_frames:
-            self._previous = self._track_center = None
+            self._previous = self._track_index = None
 
-
+    @property
+    def _track_center(self) -> np.ndarray | None:
+        """The fixed centre of the tracked camera (None: free)."""
+        return None if self._track_index is None else self.centers[self._track_index]
 
     def fixed_center(self, center: np.ndarray) -> np.ndarray | None:
         """The fixed centre nearest to ``center`` (m), if one is within ``same_camera_m``."""
+        index = self._fixed_index(center)
+        return None if index is None else self.centers[index]
+
+    def _fixed_index(self, center: np.ndarray) -> int | None:
+        """Index of :meth:`fixed_center` in ``centers``."""
         if not self.centers:
             return None
         d = np.linalg.norm(np.array(self.centers) - center, axis=1)
-        return self.centers[int(d.argmin())] if d.min() < self.config.same_camera_m else None
+        return int(d.argmin()) if d.min() < self.config.same_camera_m else None
 
     def update(self, edges: np.ndarray, image: np.ndarray | None = None) -> CameraEstimate:
         """Calibrate the next edge image of the stream; with the frame itself (``image``, BGR
@@ -147,14 +161,15 @@ class Tracker:
             if est.ok and image is not None:
                 est = cal.check_image(est, image, region)
             if est.ok:
-                return self._accept(est)
+                return self._accept(est, levels)
             t1 = t2
-        self._pending = []  # a cut or a loss: the next frames may be another camera
+        # a cut or a loss: the next frames may be another camera
+        self._pending = CenterSamples(cal.template)
         a, retrieve_ms = cal.relocalise(edges, levels)
         if cal.judge(a)[0]:  # (an untrusted frame publishes nothing: no time spent on it)
-            a, self._track_center = self._identify(levels, a)
+            a, self._track_index = self._identify(levels, a)
         else:
-            self._track_center = None
+            self._track_index = None
         t2 = time.perf_counter()
         timing.update(retrieve=retrieve_ms, refine=1e3 * (t2 - t1) - retrieve_ms,
                       total=1e3 * (t2 - t0))
@@ -162,24 +177,25 @@ class Tracker:
         if est.ok and image is not None:
             est = cal.check_image(est, image, region)
         if est.ok:
-            return self._accept(est)
+            return self._accept(est, levels)
         self._miss()
         return replace(est, state=LOST)
 
-    def _identify(self, levels, a: Alignment) -> tuple[Alignment, np.ndarray | None]:
+    def _identify(self, levels, a: Alignment) -> tuple[Alignment, int | None]:
         """Which camera a relocalised alignment (centre free) shows: a known one when the
         nearest fixed centre explains the edges as well (cost at most ``SAME_COST`` higher),
         else a camera without a fixed centre. Cameras a few metres apart fit one frame
         almost equally well, with pan and tilt off by a degree: the cost decides, not the
         distance alone. Either way it is refined once more, as tracking would: the
-        relocalised camera is often not yet at the bottom of the flat centre-pan valley."""
+        relocalised camera is often not yet at the bottom of the flat centre-pan valley.
+        Returns the alignment and the index of the known camera's centre (None: none)."""
         free = self._refine_from(levels, a.camera, None)
         free = free if free.cost <= a.cost else a
-        center = self.fixed_center(free.camera.center)
-        if center is not None:
-            fixed = self._refine_from(levels, free.camera, center)
+        index = self._fixed_index(free.camera.center)
+        if index is not None:
+            fixed = self._refine_from(levels, free.camera, self.centers[index])
             if fixed.cost <= free.cost + SAME_COST:
-                return fixed, center
+                return fixed, index
         return free, None
 
     def _refine_from(self, levels, camera: PTZCamera, center: np.ndarray | None) -> Alignment:
@@ -189,22 +205,47 @@ class Tracker:
         cfg = replace(self.config.refine, free_center=center is None)
         return refine(levels, self.calibrator.template, [start], cfg)
 
-    def _accept(self, est: CameraEstimate) -> CameraEstimate:
+    def _accept(self, est: CameraEstimate, levels: DistancePyramid) -> CameraEstimate:
         self._previous, self._misses = est.camera, 0
-        cfg = self.config
-        if (cfg.center_frames > 0 and est.confidence >= cfg.center_confidence
-                and self._track_center is None):
-            if self._pending and np.linalg.norm(np.median(self._pending, axis=0)
-                                                - est.camera.center) >= cfg.same_camera_m:
-                self._pending = []
-            self._pending.append(est.camera.center)
-            if len(self._pending) >= cfg.center_frames:
-                self._track_center = np.median(np.array(self._pending), axis=0)
-                self.centers.append(self._track_center)
-                self._pending = []
-                if self.center_file is not None:
-                    save_centers(self.center_file, self.centers)
+        if self.config.center_frames > 0 and est.confidence >= self.config.center_confidence:
+            self._sample(levels, est.camera)
         return est
+
+    def _sample(self, levels: DistancePyramid, camera: PTZCamera) -> None:
+        """Keep a confident frame for its camera's centre; fit and fix the centre after
+        ``center_frames`` of a camera without one, fit it again every
+        ``center_refit_frames`` of a camera with one."""
+        cfg, template = self.config, self.calibrator.template
+        index = self._track_index
+        if index is None:
+            pending = self._pending
+            if len(pending) and np.linalg.norm(pending.median_center() - camera.center) \
+                    >= cfg.same_camera_m:
+                pending = self._pending = CenterSamples(template)
+            pending.add(levels, camera)
+            if pending.added < cfg.center_frames:
+                return
+            self.centers.append(self._fitted(pending, pending.median_center()))
+            self._track_index = len(self.centers) - 1
+            self._samples[self._track_index] = pending
+            self._pending = CenterSamples(template)
+        else:
+            samples = self._samples.setdefault(index, CenterSamples(template))
+            samples.add(levels, camera)
+            if not cfg.center_refit_frames or samples.added % cfg.center_refit_frames:
+                return
+            self.centers[index] = self._fitted(samples, self.centers[index])
+        if self.center_file is not None:
+            save_centers(self.center_file, self.centers)
+
+    def _fitted(self, samples: CenterSamples, start: np.ndarray) -> np.ndarray:
+        """The centre (m) fitted to a camera's frames from ``start``; ``start`` itself when
+        the fit fails or moves it ``same_camera_m`` or more (frames of another camera)."""
+        try:
+            center = samples.fit(start).center
+        except ValueError:
+            return start
+        return center if np.linalg.norm(center - start) < self.config.same_camera_m else start
 
 
 def save_centers(path: Path, centers: list[np.ndarray]) -> None:

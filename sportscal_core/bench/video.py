@@ -3,8 +3,10 @@ zooming after a moving point of interest, hard cuts to another camera and back.
 
 Prints IoU_part over all frames, the share of cuts whose first frame is right (IoU_part >=
 0.95), trusted poses that are wrong (IoU_part < 0.8 with ok), pan/tilt jitter (std of the
-frame-to-frame change of estimate - truth, raw and smoothed), time per frame by state, and
-how far the fixed-centre estimate is from the truth.
+frame-to-frame change of estimate - truth, raw and smoothed), time per frame by state, how
+far the fixed-centre estimate is from the truth, and per camera the physical errors of the
+trusted poses after the camera's first 25 trusted frames (:mod:`.physical`: position, pan,
+tilt, focal length, median and p95, beside the poses' own sigma).
 
 ``--noise LEVEL ...`` runs the same sequences again on edges drawn with the evaluation noise
 measured on real detections (``noise``), the figures printed per level.
@@ -24,6 +26,7 @@ from ..smooth import PtzSmoother
 from ..track import TRACKING, Tracker
 from .common import (FRAME_SIZE, add_noise_argument, describe_databases, outcome_line,
                      synthetic_edges)
+from .physical import PhysicalErrors
 
 FPS = 25.0
 
@@ -74,12 +77,14 @@ def _sequences(cal, prior, args: argparse.Namespace, noise: str | None) -> None:
     rect = (0.0, 0.0, template.length, template.width)
     ious, oks, states, ms, cut_first, wrong_trusted, jit_raw, jit_smooth, center_err = \
         [], [], [], [], [], 0, [], [], []
+    physical = PhysicalErrors()
     for s in range(args.sequences):
         main_c = rng.normal(prior.center_mean, prior.center_std)
         other_c = rng.normal(prior.center_mean, prior.center_std)
         main, other = (operator_path(rng, args.frames, c, prior) for c in (main_c, other_c))
         cut_at = set(range(args.frames // 3, args.frames, args.frames // 3))
         tracker, smoother = Tracker(cal), PtzSmoother()
+        physical.new_stretch()
         on_main, err_raw, err_smooth, segments = True, [], [], []
         for i in range(args.frames):
             if i in cut_at:
@@ -93,6 +98,7 @@ def _sequences(cal, prior, args: argparse.Namespace, noise: str | None) -> None:
             iou = iou_part(est.homography, cam.homography, FRAME_SIZE, rect) \
                 if est.homography is not None else 0.0
             ious.append(iou)
+            physical.add("main" if on_main else "other", est, cam)
             oks.append(est.ok)
             states.append(est.state)
             ms.append(est.timing_ms["total"])
@@ -130,3 +136,5 @@ def _sequences(cal, prior, args: argparse.Namespace, noise: str | None) -> None:
           f"{np.median(ms[~tracking]) if (~tracking).any() else float('nan'):.1f}")
     print(f"fixed-centre error after 100 frames: "
           f"{', '.join(f'{e:.2f}' for e in center_err) or 'not fixed'} m")
+    for line in physical.lines():
+        print(f"physical, {line}")

@@ -1,0 +1,150 @@
+"""One centre for a broadcast camera from many of its frames.
+
+In one frame the camera centre, pan and zoom trade off against each other (a flat valley of
+the alignment cost: a camera moved along its view and zoomed out looks almost the same), so
+a frame refined from a slightly wrong start stays near it. Frames of the same camera at
+other pan, tilt and zoom see that valley in other directions, so together they pin the
+centre down. :func:`fit_center` minimises the sum of the frames' robust alignment costs
+(:mod:`~sportscal_core.refine`, on each frame's finest distance level) over f, pan, tilt and
+roll per frame and one centre C shared by all: Levenberg-Marquardt whose normal equations
+are block-arrow shaped (4 x 4 per frame, 3 x 3 for the centre), solved through the Schur
+complement on the centre for all frames at once. Units: f px, angles rad, centre m in the
+field frame. :class:`CenterSamples` keeps the frames of one camera to fit, on a finer level
+than tracking's (:data:`SAMPLE_CONFIG`).
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field, replace
+
+import numpy as np
+
+from .alignment_kernel import align_batch, camera_normal_equations, ptz_homographies
+from .camera import PTZCamera
+from .fields import FieldTemplate
+from .refine import DistancePyramid, RefineConfig, ViewProblem, observe, view_problem
+
+MAX_SAMPLES = 40
+"""Frames a :class:`CenterSamples` keeps; when full, every other one is dropped, so the kept
+ones stay spread over the whole stretch."""
+
+
+@dataclass(frozen=True)
+class CenterFit:
+    """Result of :func:`fit_center`."""
+
+    center: np.ndarray   # (3,) shared camera centre, m, field frame
+    cameras: np.ndarray  # (N, 4) log f (px), pan, tilt, roll (rad) of each frame at it
+    cost: float          # summed robust cost of the frames (each 0 perfect .. 1)
+    start_cost: float    # the same at the start
+
+
+def _costs(views: list[ViewProblem], params: np.ndarray, center: np.ndarray) -> np.ndarray:
+    """Robust cost (N,) of each frame at its parameters (N, 4) and the centre (3,)."""
+    p = np.concatenate([params, np.broadcast_to(center, (len(params), 3))], axis=1)
+    return np.array([align_batch(ptz_homographies(p[i:i + 1], np.zeros((0, 3)), *v.camera),
+                                 v.problem)[0][0] for i, v in enumerate(views)])
+
+
+def _normal_equations(views: list[ViewProblem], params: np.ndarray, center: np.ndarray
+                      ) -> tuple[np.ndarray, np.ndarray]:
+    """Gauss-Newton matrices (N, 7, 7) and gradients (N, 7) of each frame's cost in
+    (log f, pan, tilt, roll, centre)."""
+    a, g = np.empty((len(views), 7, 7)), np.empty((len(views), 7))
+    for i, v in enumerate(views):
+        _, jtj, jtr, d = camera_normal_equations(np.concatenate([params[i], center]), center,
+                                                 v.camera, v.problem)
+        a[i], g[i] = d.T @ jtj @ d, d.T @ jtr
+    return a, g
+
+
+def fit_center(views: list[ViewProblem], cameras: np.ndarray, center: np.ndarray,
+               iterations: int = 30) -> CenterFit:
+    """The centre (m) shared by frames of one camera (their problems ``views``), from
+    starting cameras (N, 4: log f px, pan, tilt, roll rad) and a starting ``center`` (3,).
+    ValueError for fewer than two frames."""
+    if len(views) < 2:
+        raise ValueError(f"a centre fit needs at least two frames, got {len(views)}")
+    params = np.asarray(cameras, dtype=np.float64).copy()
+    center = np.asarray(center, dtype=np.float64).copy()
+    cost = start = float(_costs(views, params, center).sum())
+    mu, eye4 = 1e-3, np.eye(4)
+    for _ in range(iterations):
+        a, g = _normal_equations(views, params, center)
+        aa, ab, ga = a[:, :4, :4], a[:, :4, 4:], g[:, :4]
+        ac, gc = a[:, 4:, 4:].sum(0), g[:, 4:].sum(0)
+        gain = 0.0
+        for _ in range(6):
+            ad = aa + mu * (aa * eye4 + 1e-12 * eye4)
+            ainv_b = np.linalg.solve(ad, ab)
+            ainv_g = np.linalg.solve(ad, ga[..., None])[..., 0]
+            schur = ac + mu * np.diag(np.diag(ac) + 1e-12) - np.einsum("nki,nkj->ij", ab, ainv_b)
+            try:
+                dc = np.linalg.solve(schur, -(gc - np.einsum("nki,nk->i", ab, ainv_g)))
+            except np.linalg.LinAlgError:
+                mu *= 8.0
+                continue
+            dp = -(ainv_g + ainv_b @ dc)
+            new = float(_costs(views, params + dp, center + dc).sum())
+            if new < cost:
+                gain, params, center, cost = cost - new, params + dp, center + dc, new
+                mu = max(mu * 0.3, 1e-7)
+                break
+            mu *= 8.0
+        if not gain > 1e-4 * cost:
+            break
+    return CenterFit(center, params, cost, start)
+
+
+SAMPLE_CONFIG = RefineConfig(level_widths=(640,), truncation_px=(32.0,), max_model_points=(600,),
+                             max_observed_points=(1200,))
+"""The level the frames are fitted on: finer than tracking's 320 px, whose cost is least
+with the centre 0.3-0.6 m off along the view on ``bench video`` sequences (tuned on seed 1:
+640 px and 32 px truncation: 0.1-0.2 m)."""
+
+
+@dataclass
+class CenterSamples:
+    """Frames of one camera kept for :func:`fit_center`: their edge images at
+    ``config``'s width (uint8, 230 kB each at 640 px), their last cameras at that size and
+    their own centres."""
+
+    template: FieldTemplate
+    config: RefineConfig = SAMPLE_CONFIG
+    edges: list[np.ndarray] = field(default_factory=list)
+    cameras: list[PTZCamera] = field(default_factory=list)
+    centers: list[np.ndarray] = field(default_factory=list)  # each frame's own centre (m)
+    added: int = 0  # frames added in all (kept or dropped since)
+
+    def __len__(self) -> int:
+        return len(self.edges)
+
+    def add(self, levels: DistancePyramid, camera: PTZCamera) -> None:
+        """Keep a frame (its distance pyramid, for the edge image resized once) and its
+        camera (at most :data:`MAX_SAMPLES`, thinned evenly)."""
+        if len(self.edges) >= MAX_SAMPLES:
+            for kept in (self.edges, self.cameras, self.centers):
+                del kept[::2]
+        h, w = levels.edges.shape
+        size = (min(self.config.level_widths[-1], w),
+                max(1, round(h * min(self.config.level_widths[-1], w) / w)))
+        self.edges.append(levels.resized(size).copy())  # (the input itself when as small)
+        self.cameras.append(camera.scaled(size))
+        self.centers.append(np.asarray(camera.center, dtype=np.float64))
+        self.added += 1
+
+    def median_center(self) -> np.ndarray:
+        """Median (3,) of the frames' own centres (m)."""
+        return np.median(np.array(self.centers), axis=0)
+
+    def fit(self, center: np.ndarray) -> CenterFit:
+        """:func:`fit_center` of the kept frames from ``center`` (m); the frames keep the
+        fitted cameras as the next fit's start."""
+        views = [view_problem(observe(e, self.config), self.template, c, self.config)
+                 for e, c in zip(self.edges, self.cameras)]
+        start = np.array([[np.log(c.focal_length), c.pan, c.tilt, c.roll]
+                          for c in self.cameras])
+        fit = fit_center(views, start, center)
+        self.cameras = [replace(c, focal_length=float(np.exp(p[0])), pan=float(p[1]),
+                                tilt=float(p[2]), roll=float(p[3]), center=fit.center)
+                        for c, p in zip(self.cameras, fit.cameras)]
+        return fit
