@@ -9,6 +9,7 @@
     sportscal-bag make-bundled [--out bags] [--force]
     sportscal-bag record-match -o DIR [--namespace /camera] [--image-topic T] [--overlay]
     sportscal-bag review DIR [-o OUT] [--image-topic T] [--sport S] [--full-size]
+    sportscal-bag physical DIR [--frames N] [--detector D] [--sport S] [--image-topic T]
 
 Bad input (missing files, damaged bags, unknown topics) is reported in one line with exit
 status 2 (1 for a damaged bag that was read up to the damage), never a traceback.
@@ -122,6 +123,19 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--full-size", action="store_true",
                    help="draw the video at the frames' size (default: half, faster)")
     p.set_defaults(module="review")
+
+    p = sub.add_parser("physical", help="physical accuracy of the tracked camera on a bag "
+                                        "with ground truth, without the nodes",
+                       description="Detect and track every frame (the nodes' own path) and "
+                                   "print position, pan, tilt and focal errors against the "
+                                   "ground truth after the camera's first 25 trusted frames.")
+    p.add_argument("bag", help="bag folder (or .mcap file) with /ground_truth topics")
+    p.add_argument("--sport", default="soccer", help="sport (default soccer)")
+    p.add_argument("--detector", default=None, help="marking detector (default: the sport's)")
+    p.add_argument("--frames", type=int, default=None, help="only the first N frames")
+    p.add_argument("--image-topic", default=None,
+                   help="camera topic (default: the bag's one Image/CompressedImage topic)")
+    p.set_defaults(module="physical")
     return parser
 
 
@@ -130,8 +144,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     import importlib
 
     from sportscal_ros.bag.store import BagError
-    package = "sportscal_ros.review.command" if args.module == "review" else \
-        f"sportscal_ros.bag.{args.module}"
+    package = {"review": "sportscal_ros.review.command",
+               "physical": "sportscal_ros.review.physical"}.get(
+        args.module, f"sportscal_ros.bag.{args.module}")
     module = importlib.import_module(package)
     try:
         return int(module.main_args(args) or 0)

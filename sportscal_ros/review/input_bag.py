@@ -35,13 +35,15 @@ class ImageTopic:
 
 @dataclass(frozen=True)
 class Truth:
-    """Ground truth of one frame: H_field_to_image, pan/tilt (rad), focal (px), (w, h)."""
+    """Ground truth of one frame: H_field_to_image, pan/tilt (rad), focal (px), (w, h),
+    camera centre (m, field frame)."""
 
     homography: np.ndarray
     pan_rad: float
     tilt_rad: float
     focal_px: float
     image_size: tuple[int, int]
+    center_m: np.ndarray
 
 
 def find_image_topic(topic_types: dict[str, str], wanted: str | None = None) -> ImageTopic:
@@ -112,7 +114,7 @@ def ground_truth(bag: str | Path) -> dict[int, Truth]:
         cam = camera_from_msgs(poses[stamp], infos[stamp])
         out[stamp] = Truth(homography_from_pose(poses[stamp], infos[stamp]), cam.pan, cam.tilt,
                            cam.focal_length, (int(infos[stamp].width),
-                                              int(infos[stamp].height)))
+                                              int(infos[stamp].height)), cam.center)
     return out
 
 
