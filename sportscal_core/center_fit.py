@@ -95,42 +95,61 @@ def fit_center(views: list[ViewProblem], cameras: np.ndarray, center: np.ndarray
     return CenterFit(center, params, cost, start)
 
 
-SAMPLE_CONFIG = RefineConfig(level_widths=(640,), truncation_px=(32.0,), max_model_points=(600,),
+SAMPLE_CONFIG = RefineConfig(level_widths=(640,), truncation_px=(16.0,), max_model_points=(600,),
                              max_observed_points=(1200,))
-"""The level the frames are fitted on: finer than tracking's 320 px, whose cost is least
-with the centre 0.3-0.6 m off along the view on ``bench video`` sequences (tuned on seed 1:
-640 px and 32 px truncation: 0.1-0.2 m)."""
+"""The level the frames are fitted on: finer and with a tighter truncation than tracking's
+(320 px, 48 px), whose cost is least with the centre 0.3-0.6 m off along the view on
+``bench video`` sequences (seeds 1 and 2) and several metres off on the bundled bag's first
+second (classical detector, zoomed-in views), where clutter within the truncation pulls it.
+640 px and 16 px: 0.1-0.3 m on the sequences, 0.6 m after 25 frames of the bag and 0.05 m
+after 50."""
 
 
 @dataclass
 class CenterSamples:
-    """Frames of one camera kept for :func:`fit_center`: their edge images at
-    ``config``'s width (uint8, 230 kB each at 640 px), their last cameras at that size and
-    their own centres."""
+    """Frames of one camera kept for :func:`fit_center`: each frame's problem on
+    ``config``'s level, made when the frame is added (a few ms at 640 px; its distance maps
+    kept as float16, 1.4 MB), its last camera and its own centre."""
 
     template: FieldTemplate
     config: RefineConfig = SAMPLE_CONFIG
-    edges: list[np.ndarray] = field(default_factory=list)
-    cameras: list[PTZCamera] = field(default_factory=list)
+    views: list[ViewProblem] = field(default_factory=list)
+    cameras: list[np.ndarray] = field(default_factory=list)  # (4,) log f, pan, tilt, roll
     centers: list[np.ndarray] = field(default_factory=list)  # each frame's own centre (m)
     added: int = 0  # frames added in all (kept or dropped since)
 
     def __len__(self) -> int:
-        return len(self.edges)
+        return len(self.views)
 
     def add(self, levels: DistancePyramid, camera: PTZCamera) -> None:
-        """Keep a frame (its distance pyramid, for the edge image resized once) and its
-        camera (at most :data:`MAX_SAMPLES`, thinned evenly)."""
-        if len(self.edges) >= MAX_SAMPLES:
-            for kept in (self.edges, self.cameras, self.centers):
+        """Keep a frame (its distance pyramid: the edge image, resized copies cached) and
+        its camera (at most :data:`MAX_SAMPLES`, thinned evenly)."""
+        if len(self.views) >= MAX_SAMPLES:
+            for kept in (self.views, self.cameras, self.centers):
                 del kept[::2]
         h, w = levels.edges.shape
-        size = (min(self.config.level_widths[-1], w),
-                max(1, round(h * min(self.config.level_widths[-1], w) / w)))
-        self.edges.append(levels.resized(size).copy())  # (the input itself when as small)
-        self.cameras.append(camera.scaled(size))
+        width = min(self.config.level_widths[-1], w)
+        size = (width, max(1, round(h * width / w)))
+        view = view_problem(observe(levels.resized(size), self.config), self.template,
+                            camera.scaled(size), self.config)
+        problem = view.problem
+        self.views.append(replace(view, problem=(problem[0], problem[1].astype(np.float16),
+                                                 *problem[2:])))
+        self.cameras.append(np.array([np.log(camera.focal_length * width / w), camera.pan,
+                                      camera.tilt, camera.roll]))
         self.centers.append(np.asarray(camera.center, dtype=np.float64))
         self.added += 1
+
+    def extend(self, other: "CenterSamples") -> None:
+        """Keep ``other``'s frames too (frames of the same camera), thinned as by :meth:`add`."""
+        for view, camera, center in zip(other.views, other.cameras, other.centers):
+            if len(self.views) >= MAX_SAMPLES:
+                for kept in (self.views, self.cameras, self.centers):
+                    del kept[::2]
+            self.views.append(view)
+            self.cameras.append(camera)
+            self.centers.append(center)
+        self.added += other.added
 
     def median_center(self) -> np.ndarray:
         """Median (3,) of the frames' own centres (m)."""
@@ -139,12 +158,8 @@ class CenterSamples:
     def fit(self, center: np.ndarray) -> CenterFit:
         """:func:`fit_center` of the kept frames from ``center`` (m); the frames keep the
         fitted cameras as the next fit's start."""
-        views = [view_problem(observe(e, self.config), self.template, c, self.config)
-                 for e, c in zip(self.edges, self.cameras)]
-        start = np.array([[np.log(c.focal_length), c.pan, c.tilt, c.roll]
-                          for c in self.cameras])
-        fit = fit_center(views, start, center)
-        self.cameras = [replace(c, focal_length=float(np.exp(p[0])), pan=float(p[1]),
-                                tilt=float(p[2]), roll=float(p[3]), center=fit.center)
-                        for c, p in zip(self.cameras, fit.cameras)]
+        views = [replace(v, problem=(v.problem[0], v.problem[1].astype(np.float32),
+                                     *v.problem[2:])) for v in self.views]
+        fit = fit_center(views, np.array(self.cameras), center)
+        self.cameras = list(fit.cameras)
         return fit

@@ -122,12 +122,14 @@ class Tracker:
         index = self._fixed_index(center)
         return None if index is None else self.centers[index]
 
-    def _fixed_index(self, center: np.ndarray) -> int | None:
-        """Index of :meth:`fixed_center` in ``centers``."""
+    def _fixed_index(self, center: np.ndarray, within_m: float | None = None) -> int | None:
+        """Index in ``centers`` of the fixed centre nearest to ``center`` (m) if one is
+        within ``within_m`` (default ``same_camera_m``)."""
         if not self.centers:
             return None
         d = np.linalg.norm(np.array(self.centers) - center, axis=1)
-        return int(d.argmin()) if d.min() < self.config.same_camera_m else None
+        within = self.config.same_camera_m if within_m is None else within_m
+        return int(d.argmin()) if d.min() < within else None
 
     def update(self, edges: np.ndarray, image: np.ndarray | None = None) -> CameraEstimate:
         """Calibrate the next edge image of the stream; with the frame itself (``image``, BGR
@@ -186,12 +188,12 @@ class Tracker:
         nearest fixed centre explains the edges as well (cost at most ``SAME_COST`` higher),
         else a camera without a fixed centre. Cameras a few metres apart fit one frame
         almost equally well, with pan and tilt off by a degree: the cost decides, not the
-        distance alone. Either way it is refined once more, as tracking would: the
+        distance (a zoomed view's free centre can be 10 m off its camera's). Either way it is refined once more, as tracking would: the
         relocalised camera is often not yet at the bottom of the flat centre-pan valley.
         Returns the alignment and the index of the known camera's centre (None: none)."""
         free = self._refine_from(levels, a.camera, None)
         free = free if free.cost <= a.cost else a
-        index = self._fixed_index(free.camera.center)
+        index = self._fixed_index(free.camera.center, np.inf)
         if index is not None:
             fixed = self._refine_from(levels, free.camera, self.centers[index])
             if fixed.cost <= free.cost + SAME_COST:
@@ -213,8 +215,9 @@ class Tracker:
 
     def _sample(self, levels: DistancePyramid, camera: PTZCamera) -> None:
         """Keep a confident frame for its camera's centre; fit and fix the centre after
-        ``center_frames`` of a camera without one, fit it again every
-        ``center_refit_frames`` of a camera with one."""
+        ``center_frames`` of a camera without one (a known camera's when the fitted centre
+        is within ``same_camera_m`` of it), fit it again every ``center_refit_frames`` of a
+        camera with one."""
         cfg, template = self.config, self.calibrator.template
         index = self._track_index
         if index is None:
@@ -225,10 +228,18 @@ class Tracker:
             pending.add(levels, camera)
             if pending.added < cfg.center_frames:
                 return
-            self.centers.append(self._fitted(pending, pending.median_center()))
-            self._track_index = len(self.centers) - 1
-            self._samples[self._track_index] = pending
+            center = self._fitted(pending, pending.median_center())
             self._pending = CenterSamples(template)
+            index = self._fixed_index(center)
+            if index is None:  # a new camera
+                self.centers.append(center)
+                self._track_index = len(self.centers) - 1
+                self._samples[self._track_index] = pending
+            else:  # a known one that its relocalised frame was not told to be
+                self._track_index = index
+                samples = self._samples.setdefault(index, CenterSamples(template))
+                samples.extend(pending)
+                self.centers[index] = self._fitted(samples, self.centers[index])
         else:
             samples = self._samples.setdefault(index, CenterSamples(template))
             samples.add(levels, camera)
@@ -238,14 +249,14 @@ class Tracker:
         if self.center_file is not None:
             save_centers(self.center_file, self.centers)
 
-    def _fitted(self, samples: CenterSamples, start: np.ndarray) -> np.ndarray:
-        """The centre (m) fitted to a camera's frames from ``start``; ``start`` itself when
-        the fit fails or moves it ``same_camera_m`` or more (frames of another camera)."""
+    @staticmethod
+    def _fitted(samples: CenterSamples, start: np.ndarray) -> np.ndarray:
+        """The centre (m) fitted to a camera's frames from ``start`` (``start`` itself when
+        there are too few frames to fit)."""
         try:
-            center = samples.fit(start).center
+            return samples.fit(start).center
         except ValueError:
             return start
-        return center if np.linalg.norm(center - start) < self.config.same_camera_m else start
 
 
 def save_centers(path: Path, centers: list[np.ndarray]) -> None:
