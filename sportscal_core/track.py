@@ -29,6 +29,7 @@ from __future__ import annotations
 
 import json
 import time
+from concurrent.futures import Future, ThreadPoolExecutor
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 
@@ -45,6 +46,9 @@ LOST = "lost"
 SAME_COST = 0.01
 """Robust-cost margin (of 1) within which a known camera's fixed centre explains a
 relocalised frame as well as a free centre does."""
+SAME_CENTER_M = 1.0
+"""A camera's first fitted centre this close to a fixed one is that camera's (fitted centres
+are within about 0.5 m of the truth, a programme's cameras metres apart)."""
 
 
 @dataclass(frozen=True)
@@ -61,13 +65,30 @@ class TrackerConfig:
     center_refit_frames: int = 25
     """A fixed centre is fitted again after every this many more high-confidence frames of
     its camera (0: never)."""
-    center_confidence: float = 0.8
-    """Frames at least this confident feed the centre estimate."""
+    center_confidence: float = 0.5
+    """Frames at least this confident feed the centre estimate (the bundled bag, classical
+    detector, position error after 25 frames, median / p95: 0.5: 0.18 / 0.57 m; 0.6: 0.34 /
+    8.5 m, its first 25 such frames come late)."""
+    center_fit_lag_frames: int = 5
+    """A centre fit runs in a thread beside tracking (the alignment kernels release the GIL)
+    on the frames kept so far; its centre is taken this many frames later, waiting for it
+    if need be, so that results do not depend on timing (0: in the frame that starts it)."""
     same_camera_m: float = 5.0
     """A pose whose centre is within this distance of a fixed centre is that camera's."""
     hold_frames: int = 12
     """Refused frames in a row (a player across the lines, a graphics wipe) through which the
     last trusted pose is kept to track the next frame from (0: lost at once)."""
+
+
+@dataclass(frozen=True)
+class _CenterFitJob:
+    """A centre fit running beside tracking."""
+
+    result: Future          # -> the fitted centre (m)
+    samples: CenterSamples  # the frames it fits
+    index: int | None       # the fixed centre it fits again; None: a camera without one
+    stretch: int            # the tracker's stretch (frames since a relocalisation) it began in
+    due: int                # the tracker's frame count at which its centre is taken
 
 
 class Tracker:
@@ -89,6 +110,10 @@ class Tracker:
         self._track_index: int | None = None  # index of the tracked camera's fixed centre
         self._pending = CenterSamples(calibrator.template)  # the camera without one yet
         self._samples: dict[int, CenterSamples] = {}  # frames of each fixed centre
+        self._fit: _CenterFitJob | None = None
+        self._pool: ThreadPoolExecutor | None = None  # runs the centre fits
+        self._frames = 0  # frames seen
+        self._stretch = 0  # relocalisations and resets so far
     @property
     def center(self) -> np.ndarray | None:
         """The first fixed centre (the first camera that was tracked long enough)."""
@@ -105,6 +130,7 @@ class Tracker:
         self._previous = self._track_index = None
         self._pending = CenterSamples(self.calibrator.template)
         self._misses = 0
+        self._stretch += 1
 
     def _miss(self) -> None:
         """A refused frame: keep the last trusted pose for up to ``hold_frames`` of them."""
@@ -136,6 +162,8 @@ class Tracker:
         or mono at the edges' size) a trusted pose is also checked against the picture
         (:meth:`Calibrator.check_image`). Another aspect than the database's is tracked
         inside black bars (:mod:`letterbox`)."""
+        self._frames += 1
+        self._take_fit()
         box = self.calibrator.letterboxed(edges)
         if box is None:
             return self._update(edges, image)
@@ -167,6 +195,7 @@ class Tracker:
             t1 = t2
         # a cut or a loss: the next frames may be another camera
         self._pending = CenterSamples(cal.template)
+        self._stretch += 1
         a, retrieve_ms = cal.relocalise(edges, levels)
         if cal.judge(a)[0]:  # (an untrusted frame publishes nothing: no time spent on it)
             a, self._track_index = self._identify(levels, a)
@@ -214,10 +243,11 @@ class Tracker:
         return est
 
     def _sample(self, levels: DistancePyramid, camera: PTZCamera) -> None:
-        """Keep a confident frame for its camera's centre; fit and fix the centre after
-        ``center_frames`` of a camera without one (a known camera's when the fitted centre
-        is within ``same_camera_m`` of it), fit it again every ``center_refit_frames`` of a
-        camera with one."""
+        """Keep a confident frame for its camera's centre (not while a fit runs); start the
+        fit of the centre after ``center_frames`` of a camera without one, and again every
+        ``center_refit_frames`` of a camera with one."""
+        if self._fit is not None:
+            return
         cfg, template = self.config, self.calibrator.template
         index = self._track_index
         if index is None:
@@ -226,37 +256,60 @@ class Tracker:
                     >= cfg.same_camera_m:
                 pending = self._pending = CenterSamples(template)
             pending.add(levels, camera)
-            if pending.added < cfg.center_frames:
-                return
-            center = self._fitted(pending, pending.median_center())
-            self._pending = CenterSamples(template)
-            index = self._fixed_index(center)
-            if index is None:  # a new camera
-                self.centers.append(center)
-                self._track_index = len(self.centers) - 1
-                self._samples[self._track_index] = pending
-            else:  # a known one that its relocalised frame was not told to be
-                self._track_index = index
-                samples = self._samples.setdefault(index, CenterSamples(template))
-                samples.extend(pending)
-                self.centers[index] = self._fitted(samples, self.centers[index])
+            if pending.added >= cfg.center_frames:
+                self._pending = CenterSamples(template)
+                self._start_fit(pending, pending.median_center(), None)
+            return
+        samples = self._samples.setdefault(index, CenterSamples(template))
+        samples.add(levels, camera)
+        if cfg.center_refit_frames and not samples.added % cfg.center_refit_frames:
+            self._start_fit(samples, self.centers[index], index)
+
+    def _start_fit(self, samples: CenterSamples, start: np.ndarray, index: int | None) -> None:
+        """Fit ``samples``' centre from ``start`` (m) in the fit thread (see
+        ``center_fit_lag_frames``)."""
+        if self._pool is None:
+            self._pool = ThreadPoolExecutor(1, thread_name_prefix="sportscal-center-fit")
+        self._fit = _CenterFitJob(self._pool.submit(_fitted, samples, start), samples, index,
+                                  self._stretch, self._frames + self.config.center_fit_lag_frames)
+        self._take_fit()
+
+    def _take_fit(self) -> None:
+        """Take the running fit's centre once it is due: a fixed centre moves to it; a camera
+        without one gets it, or joins the known camera it is within :data:`SAME_CENTER_M` of
+        (whose centre is then fitted again with the frames of both); the tracked camera
+        keeps it while no relocalisation came between."""
+        job = self._fit
+        if job is None or self._frames < job.due:
+            return
+        self._fit = None
+        center = job.result.result()
+        if job.index is not None:
+            self.centers[job.index] = center
         else:
-            samples = self._samples.setdefault(index, CenterSamples(template))
-            samples.add(levels, camera)
-            if not cfg.center_refit_frames or samples.added % cfg.center_refit_frames:
-                return
-            self.centers[index] = self._fitted(samples, self.centers[index])
+            index = self._fixed_index(center, SAME_CENTER_M)
+            known = index is not None
+            if not known:
+                self.centers.append(center)
+                index = len(self.centers) - 1
+                self._samples[index] = job.samples
+            if job.stretch == self._stretch:
+                self._track_index = index
+            if known:
+                samples = self._samples.setdefault(index, CenterSamples(job.samples.template))
+                samples.extend(job.samples)
+                self._start_fit(samples, self.centers[index], index)
         if self.center_file is not None:
             save_centers(self.center_file, self.centers)
 
-    @staticmethod
-    def _fitted(samples: CenterSamples, start: np.ndarray) -> np.ndarray:
-        """The centre (m) fitted to a camera's frames from ``start`` (``start`` itself when
-        there are too few frames to fit)."""
-        try:
-            return samples.fit(start).center
-        except ValueError:
-            return start
+
+def _fitted(samples: CenterSamples, start: np.ndarray) -> np.ndarray:
+    """The centre (m) fitted to a camera's frames from ``start`` (``start`` itself when there
+    are too few frames to fit)."""
+    try:
+        return samples.fit(start).center
+    except ValueError:
+        return start
 
 
 def save_centers(path: Path, centers: list[np.ndarray]) -> None:

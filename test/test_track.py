@@ -152,18 +152,22 @@ def test_cut_to_a_nearby_camera_keeps_its_own_centre(calibrator):
     not forced onto that centre (which fits such a frame almost as well, with pan and tilt
     about 1 deg off), and a cut back uses the fixed centre again."""
     other = CENTER + np.array([0.0, -3.6, -1.5])
-    tracker = Tracker(calibrator, TrackerConfig(center_frames=10))
-    for i in range(12):
+    config = TrackerConfig(center_frames=10)
+    cut = config.center_frames + config.center_fit_lag_frames + 2  # the centre is fixed by then
+    tracker = Tracker(calibrator, config)
+    for i in range(cut):
         tracker.update(edges_of(operator_camera(i)))
     assert len(tracker.centers) == 1
-    for i in range(12, 20):
+    back = 2 * cut  # the second camera's centre is fitted (not joined to the first) by then
+    for i in range(cut, back):
         cam = operator_camera(i, other, pan_deg=15.0)
         est = tracker.update(edges_of(cam))
-        assert est.ok and est.state == (RELOCALISING if i == 12 else TRACKING)
+        assert est.ok and est.state == (RELOCALISING if i == cut else TRACKING)
         assert np.linalg.norm(est.camera.center - other) < 1.5
         assert np.abs(np.degrees([est.camera.pan - cam.pan, est.camera.tilt - cam.tilt])).max() \
             < 0.5
-    est = tracker.update(edges_of(operator_camera(20)))
+    assert len(tracker.centers) == 2 and np.linalg.norm(tracker.centers[1] - other) < 1.0
+    est = tracker.update(edges_of(operator_camera(back)))
     assert est.state == RELOCALISING and est.ok
     np.testing.assert_allclose(est.camera.center, tracker.centers[0])
 
