@@ -36,6 +36,7 @@ from pathlib import Path
 import numpy as np
 
 from .camera import PTZCamera
+from .camera_fit import fit_camera
 from .center_fit import CenterSamples
 from .pipeline import Calibrator, CameraEstimate
 from .refine import Alignment, DistancePyramid, RefineConfig, observe, refine
@@ -193,14 +194,13 @@ class Tracker:
             if est.ok:
                 return self._accept(est, levels)
             t1 = t2
-        # a cut or a loss: the next frames may be another camera
-        self._pending = CenterSamples(cal.template)
-        self._stretch += 1
         a, retrieve_ms = cal.relocalise(edges, levels)
         if cal.judge(a)[0]:  # (an untrusted frame publishes nothing: no time spent on it)
+            # found again, perhaps after a cut: from here on it may be another camera (a
+            # refused frame keeps the held pose's camera, tracked again next frame)
+            self._pending = CenterSamples(cal.template)
+            self._stretch += 1
             a, self._track_index = self._identify(levels, a)
-        else:
-            self._track_index = None
         t2 = time.perf_counter()
         timing.update(retrieve=retrieve_ms, refine=1e3 * (t2 - t1) - retrieve_ms,
                       total=1e3 * (t2 - t0))
@@ -224,7 +224,11 @@ class Tracker:
         free = free if free.cost <= a.cost else a
         index = self._fixed_index(free.camera.center, np.inf)
         if index is not None:
-            fixed = self._refine_from(levels, free.camera, self.centers[index])
+            # from the camera at that centre nearest to the free one's view: the short
+            # refinement alone does not get there from a centre metres away
+            start = fit_camera(free.homography, free.camera.image_size, self.centers[index],
+                               free.camera, free.camera.base_tilt)
+            fixed = self._refine_from(levels, start, self.centers[index])
             if fixed.cost <= free.cost + SAME_COST:
                 return fixed, index
         return free, None
