@@ -199,6 +199,12 @@ def test_json_schema(calibrator):
     r = np.array(c["rotation_world_to_camera"])
     np.testing.assert_allclose(r @ r.T, np.eye(3), atol=1e-9)
     assert abs(c["pan_deg"] - np.degrees(cam.pan)) < 1.0
+    cov = np.array(c["covariance"], dtype=np.float64)  # pan, tilt, roll, ln f, centre
+    assert cov.shape == (7, 7) and np.all(np.isfinite(cov)) and np.allclose(cov, cov.T)
+    assert c["pan_sigma_deg"] == pytest.approx(np.degrees(np.sqrt(cov[0, 0])), rel=1e-4)
+    assert c["tilt_sigma_deg"] == pytest.approx(np.degrees(np.sqrt(cov[1, 1])), rel=1e-4)
+    assert c["focal_length_sigma_rel"] == pytest.approx(np.sqrt(cov[3, 3]), rel=1e-4)
+    assert 0 < c["pan_sigma_deg"] < 1 and 0 < c["focal_length_sigma_rel"] < 0.1
     refused = estimate_to_json("x.png", "soccer", calibrator.calibrate(
         np.zeros((720, 1280), np.uint8)))
     assert refused["ok"] is False and refused["reason"] and "camera" not in refused
