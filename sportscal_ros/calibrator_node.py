@@ -6,13 +6,15 @@ database retrieval when that fails; ``tracking: false``: ``Calibrator.calibrate`
 For every frame it processes it publishes, reliable depth 10, with the edge image's stamp:
 
 * ``calibration_status`` (diagnostic_msgs/DiagnosticArray): one status per processed frame,
-  trusted or not (ok, reason, confidence, state, pan/tilt/focal, timings);
+  trusted or not (ok, reason, confidence, state, pan/tilt/focal and their sigmas, timings);
 
 and, only when the frame is trusted (``ok``):
 
-* ``camera_pose`` (geometry_msgs/PoseStamped, frame ``field``), ``camera_info``
-  (sensor_msgs/CameraInfo), ``ptz`` (sensor_msgs/JointState ``pan``, ``tilt``, rad) and
-  ``homography`` (std_msgs/Float64MultiArray, H_field_to_image row-major 3x3);
+* ``camera_pose`` (geometry_msgs/PoseStamped, frame ``field``), ``camera_pose_covariance``
+  (geometry_msgs/PoseWithCovarianceStamped, the same pose with its covariance),
+  ``camera_info`` (sensor_msgs/CameraInfo), ``ptz`` (sensor_msgs/JointState ``pan``,
+  ``tilt``, rad) and ``homography`` (std_msgs/Float64MultiArray, H_field_to_image row-major
+  3x3);
 
 ``overlay`` (sensor_msgs/Image bgr8, the template drawn on the frame) only while something
 subscribes to it (the node then subscribes ``image`` or ``image/compressed`` to get the
@@ -30,7 +32,7 @@ from dataclasses import replace
 import cv2
 import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
-from geometry_msgs.msg import PoseStamped
+from geometry_msgs.msg import PoseStamped, PoseWithCovarianceStamped
 from rclpy.node import Node
 from sensor_msgs.msg import CameraInfo, CompressedImage, Image, JointState
 from std_msgs.msg import Float64MultiArray
@@ -40,8 +42,8 @@ from sportscal_core.features import default_feature
 from sportscal_core.pipeline import CalibratorConfig
 from sportscal_core.track import Tracker
 from sportscal_ros.conversions import (camera_info_msg, copy_header, diagnostic_array,
-                                       homography_msg, joint_state_msg, make_status, pose_msg,
-                                       stamp_ns)
+                                       homography_msg, joint_state_msg, make_status,
+                                       pose_covariance_msg, pose_msg, stamp_ns)
 from sportscal_ros.image_conversion import (ImageConversionError, array_to_image,
                                             compressed_to_array, image_to_array)
 from sportscal_ros.node_common import (INPUT_QOS, OUTPUT_QOS, FrameStats, StartupError,
@@ -132,6 +134,8 @@ class CalibratorNode(Node):
         self._frames: deque = deque(maxlen=OVERLAY_CACHE)
 
         self.pose_pub = self.create_publisher(PoseStamped, "camera_pose", OUTPUT_QOS)
+        self.pose_cov_pub = self.create_publisher(PoseWithCovarianceStamped,
+                                                  "camera_pose_covariance", OUTPUT_QOS)
         self.info_pub = self.create_publisher(CameraInfo, "camera_info", OUTPUT_QOS)
         self.ptz_pub = self.create_publisher(JointState, "ptz", OUTPUT_QOS)
         self.h_pub = self.create_publisher(Float64MultiArray, "homography", OUTPUT_QOS)
@@ -258,14 +262,15 @@ class CalibratorNode(Node):
                 outputs = (pose_msg(camera, header),
                            camera_info_msg(camera.focal_length, w, h, header),
                            joint_state_msg(camera.pan, camera.tilt, header),
-                           homography_msg(est.homography))
+                           homography_msg(est.homography),
+                           pose_covariance_msg(camera, est.covariance, header))
             except ValueError as exc:
                 trusted, est = False, replace(est, ok=False, reason=f"invalid result ({exc})")
         self.outcomes["calibrated" if trusted else est.reason or "not calibrated"] += 1
         self.status_pub.publish(self._frame_status(header, est, trusted, w, h))
         if trusted:
-            for pub, out in zip((self.pose_pub, self.info_pub, self.ptz_pub, self.h_pub),
-                                outputs):
+            for pub, out in zip((self.pose_pub, self.info_pub, self.ptz_pub, self.h_pub,
+                                 self.pose_cov_pub), outputs):
                 pub.publish(out)
             self.stats.output(t)
         else:
@@ -282,6 +287,11 @@ class CalibratorNode(Node):
                 else est.camera.scaled((w, h))
             values.update({"pan_rad": cam.pan, "tilt_rad": cam.tilt,
                            "focal_length_px": cam.focal_length})
+            if est.covariance is not None:
+                pan, tilt, focal = est.ptz_sigma
+                values.update({"pan_sigma_rad": pan, "tilt_sigma_rad": tilt,
+                               "focal_length_sigma_rel": focal,
+                               "focal_length_sigma_px": focal * cam.focal_length})
         values.update({f"timing_ms.{k}": v for k, v in est.timing_ms.items()})
         level = DiagnosticStatus.OK if trusted else DiagnosticStatus.WARN
         status = make_status(f"sportscal: {self.get_fully_qualified_name()}/frame",

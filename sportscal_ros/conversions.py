@@ -6,6 +6,10 @@ Conventions (msg_docs/frames.md, msg_docs/calibrator.md):
   REP-103 optical frame (z forward, x right, y down) in the field frame: orientation is the
   quaternion of ``R^T`` (``R``: world-to-camera rotation of the PTZ model), position the camera
   centre ``C`` in metres.
+* ``camera_pose_covariance`` (geometry_msgs/PoseWithCovarianceStamped, frame ``field``): the
+  same pose with its 6 x 6 covariance, row-major over x, y, z (m) and rotations about the
+  field's X, Y, Z axes (rad), from the estimate's covariance of pan, tilt, roll and centre
+  (position block 0 while the centre is held fixed).
 * ``camera_info`` (sensor_msgs/CameraInfo, frame_id of the image): ``K = [[f,0,w/2],[0,f,h/2],
   [0,0,1]]`` of the frame as received, ``P = [K | 0]``, ``R = I``, ``plumb_bob`` with zero
   distortion, ``width``/``height`` of the input.
@@ -25,17 +29,19 @@ from collections.abc import Mapping
 
 import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
-from geometry_msgs.msg import PoseStamped
+from geometry_msgs.msg import PoseStamped, PoseWithCovarianceStamped
 from sensor_msgs.msg import CameraInfo, JointState
 from std_msgs.msg import Float64MultiArray, Header, MultiArrayDimension
 
-from sportscal_core.camera import PTZCamera, ptz_angles
+from sportscal_core.camera import PTZCamera, ptz_angles, ptz_rotation
 
 __all__ = [
     "FIELD_FRAME",
     "quaternion_from_matrix",
     "matrix_from_quaternion",
     "pose_msg",
+    "pose_covariance_msg",
+    "orientation_jacobian",
     "camera_info_msg",
     "joint_state_msg",
     "homography_msg",
@@ -128,6 +134,38 @@ def pose_msg(camera: PTZCamera, header: Header) -> PoseStamped:
     qx, qy, qz, qw = quaternion_from_matrix(camera.R.T)
     o = msg.pose.orientation
     o.x, o.y, o.z, o.w = qx, qy, qz, qw
+    return msg
+
+
+def orientation_jacobian(camera: PTZCamera, step: float = 1e-6) -> np.ndarray:
+    """(3, 3) small rotations about the field's X, Y, Z axes (rad) of the optical frame per
+    rad of pan, tilt and roll (columns): R'^T = exp([J d]x) R^T (central differences)."""
+    angles = np.array([camera.pan, camera.tilt, camera.roll])
+    d = step * np.concatenate([np.eye(3), -np.eye(3)])
+    p = angles + d
+    r = np.swapaxes(ptz_rotation(p[:, 0], p[:, 1], p[:, 2], camera.base_tilt), -1, -2)
+    e = r[:3] @ np.swapaxes(r[3:], -1, -2)  # optical-in-field at +step times the inverse at -
+    w = 0.5 * np.stack([e[:, 2, 1] - e[:, 1, 2], e[:, 0, 2] - e[:, 2, 0],
+                        e[:, 1, 0] - e[:, 0, 1]], axis=1)
+    return (w / (2.0 * step)).T
+
+
+def pose_covariance_msg(camera: PTZCamera, covariance: np.ndarray,
+                        header: Header) -> PoseWithCovarianceStamped:
+    """:func:`pose_msg` with its covariance: 6 x 6 row-major over x, y, z (m) and rotations
+    about the field's X, Y, Z axes (rad), from an estimate's (7, 7) covariance of pan, tilt,
+    roll (rad), ln f and centre (m) (``CameraEstimate.covariance``)."""
+    if covariance is None or np.shape(covariance) != (7, 7):
+        raise ValueError("a pose covariance needs the estimate's (7, 7) covariance")
+    j = np.zeros((6, 7))
+    j[:3, 4:] = np.eye(3)
+    j[3:, :3] = orientation_jacobian(camera)
+    cov = j @ np.asarray(covariance, dtype=np.float64) @ j.T
+    pose = pose_msg(camera, header)
+    msg = PoseWithCovarianceStamped()
+    msg.header = pose.header
+    msg.pose.pose = pose.pose
+    msg.pose.covariance = [float(v) for v in cov.reshape(36)]
     return msg
 
 

@@ -66,6 +66,38 @@ def test_pose_and_camera_info_conventions():
     assert list(js.name) == ["pan", "tilt"] and js.position[0] == pytest.approx(cam.pan)
 
 
+def test_pose_covariance_axes_and_units():
+    """camera_pose_covariance: the pose of camera_pose; 6 x 6 over x, y, z (m) and rotations
+    about the field's X, Y, Z (rad). Pan turns about the field's Z (roll 0, any tilt), tilt
+    about the horizontal axis across the view; the centre block is the centre's."""
+    from std_msgs.msg import Header
+
+    from sportscal_core.camera import PTZCamera
+    from sportscal_ros.conversions import pose_covariance_msg, pose_msg
+    cam = PTZCamera(2500.0, math.radians(20.0), math.radians(-11.0), [52.0, -45.0, 17.0],
+                    (1280, 720))
+    header = Header(frame_id="camera")
+    cov = np.zeros((7, 7))  # pan, tilt, roll (rad), ln f, centre (m)
+    cov[0, 0], cov[1, 1], cov[3, 3] = 1e-6, 4e-6, 1e-4
+    cov[4:, 4:] = np.diag([0.01, 0.04, 0.09])
+    msg = pose_covariance_msg(cam, cov, header)
+    assert msg.header.frame_id == "field" and msg.pose.pose == pose_msg(cam, header).pose
+    c = np.reshape(msg.pose.covariance, (6, 6))
+    np.testing.assert_allclose(c[:3, :3], cov[4:, 4:])
+    np.testing.assert_allclose(c[:3, 3:], 0.0, atol=1e-18)
+    pan_only = np.zeros((7, 7))
+    pan_only[0, 0] = 1e-6
+    rot = np.reshape(pose_covariance_msg(cam, pan_only, header).pose.covariance, (6, 6))[3:, 3:]
+    np.testing.assert_allclose(rot, np.diag([0.0, 0.0, 1e-6]), atol=1e-12)
+    tilt_only = np.zeros((7, 7))
+    tilt_only[1, 1] = 4e-6
+    rot = np.reshape(pose_covariance_msg(cam, tilt_only, header).pose.covariance, (6, 6))[3:, 3:]
+    axis = np.array([math.cos(cam.pan), -math.sin(cam.pan), 0.0])  # horizontal, across view
+    np.testing.assert_allclose(rot, 4e-6 * np.outer(axis, axis), atol=1e-12)
+    with pytest.raises(ValueError):
+        pose_covariance_msg(cam, None, header)
+
+
 # --------------------------------------------------------------------------- bag replay
 
 
@@ -94,7 +126,7 @@ def _ground_truth(bag):
 @pytest.mark.skipif(not SOCCER_BAG.is_dir(), reason="bundled bag bags/soccer_synthetic missing")
 def test_bag_replay_through_detector_and_calibrator(ros_env, tmp_path, hog_db):
     from diagnostic_msgs.msg import DiagnosticArray
-    from geometry_msgs.msg import PoseStamped
+    from geometry_msgs.msg import PoseStamped, PoseWithCovarianceStamped
     from sensor_msgs.msg import CameraInfo, Image, JointState
     from std_msgs.msg import Float64MultiArray
 
@@ -113,6 +145,7 @@ def test_bag_replay_through_detector_and_calibrator(ros_env, tmp_path, hog_db):
         got = {name: probe.collect(t, "/camera/" + name, raw=t is Image) for name, t in (
             ("edges", Image), ("camera_pose", PoseStamped), ("camera_info", CameraInfo),
             ("ptz", JointState), ("homography", Float64MultiArray),
+            ("camera_pose_covariance", PoseWithCovarianceStamped),
             ("calibration_status", DiagnosticArray), ("overlay", Image))}
         diags = probe.collect(DiagnosticArray, "/diagnostics")
         assert probe.wait_for(lambda: probe.node.count_subscribers("/camera/edges") >= 2
@@ -140,7 +173,8 @@ def test_bag_replay_through_detector_and_calibrator(ros_env, tmp_path, hog_db):
     msgs = {k: [deserialize_message(m, Image) if isinstance(m, bytes) else m for _, m in v]
             for k, v in got.items()}
     # every output carries the stamp of an input frame (homography has no header)
-    for name in ("edges", "camera_pose", "camera_info", "ptz", "calibration_status", "overlay"):
+    for name in ("edges", "camera_pose", "camera_info", "ptz", "calibration_status", "overlay",
+                 "camera_pose_covariance"):
         stamps = {stamp_ns(m.header) for m in msgs[name]}
         assert stamps <= image_stamps, f"{name}: stamps not from the bag"
     assert msgs["edges"] and all(m.encoding == "mono8" and m.header.frame_id == "camera"
@@ -160,6 +194,16 @@ def test_bag_replay_through_detector_and_calibrator(ros_env, tmp_path, hog_db):
     assert len(set(pose_stamps) & trusted) >= 0.9 * len(trusted)
     assert [stamp_ns(m.header) for m in msgs["camera_info"]] == pose_stamps
     assert [stamp_ns(m.header) for m in msgs["ptz"]] == pose_stamps
+    assert [stamp_ns(m.header) for m in msgs["camera_pose_covariance"]] == pose_stamps
+    for pose, cov in zip(msgs["camera_pose"], msgs["camera_pose_covariance"]):
+        c = np.reshape(cov.pose.covariance, (6, 6))
+        assert cov.header.frame_id == "field" and cov.pose.pose == pose.pose
+        assert np.all(np.isfinite(c)) and np.all(np.diag(c) >= 0) and np.allclose(c, c.T)
+        assert np.all(np.diag(c)[3:] > 0)  # orientation always estimated
+    for s in trusted:  # the sigmas of pan, tilt and focal length of each trusted frame
+        assert all(float(status[s][k]) > 0 for k in (
+            "pan_sigma_rad", "tilt_sigma_rad", "focal_length_sigma_rel",
+            "focal_length_sigma_px")), status[s]
     assert len(msgs["homography"]) == len(pose_stamps)
     for s in untrusted:
         assert status[s]["reason"], "an untrusted frame must say why"
