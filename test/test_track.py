@@ -147,6 +147,26 @@ def test_fixed_centre_is_stored_and_restored(calibrator, tmp_path):
         Tracker(calibrator, center_file=path)
 
 
+def test_a_stored_centre_keeps_converging_and_is_stored_again(calibrator, tmp_path):
+    """A centre from the file 1.3 m off (a coarse first estimate) is fitted again with the
+    frames that come (every ``center_refit_frames``), the file follows, a restart reads it."""
+    from sportscal_core.track import load_centers, save_centers
+    path = tmp_path / "centers.json"
+    start = CENTER + np.array([0.3, -1.2, 0.4])
+    save_centers(path, [start])
+    config = TrackerConfig(center_refit_frames=10)
+    tracker = Tracker(calibrator, config, center_file=path)
+    n = 2 * config.center_refit_frames + config.center_fit_lag_frames + 1
+    for i in range(n):
+        est = tracker.update(edges_of(operator_camera(i)))
+        assert est.ok
+    assert len(tracker.centers) == 1
+    assert np.linalg.norm(tracker.center - CENTER) < 0.3 < np.linalg.norm(start - CENTER)
+    np.testing.assert_allclose(est.camera.center, tracker.center)  # its frames use it
+    np.testing.assert_allclose(load_centers(path)[0], tracker.center)
+    np.testing.assert_allclose(Tracker(calibrator, center_file=path).center, tracker.center)
+
+
 def test_cut_to_a_nearby_camera_keeps_its_own_centre(calibrator):
     """Two cameras 4 m apart: after the first one's centre is fixed, a cut to the second is
     not forced onto that centre (which fits such a frame almost as well, with pan and tilt

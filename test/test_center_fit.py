@@ -1,0 +1,69 @@
+"""The joint centre of one camera from many of its frames (sportscal_core.center_fit)."""
+import numpy as np
+import pytest
+
+from sportscal_core.camera import PTZCamera
+from sportscal_core.camera_fit import fit_camera
+from sportscal_core.center_fit import MAX_SAMPLES, CenterSamples, fit_center
+from sportscal_core.engine import render_edges
+from sportscal_core.fields import load_template
+from sportscal_core.refine import observe
+
+SIZE = (1280, 720)
+TEMPLATE = load_template("soccer")
+CENTER = np.array([52.5, -42.0, 18.5])
+OFF = np.array([0.6, -2.5, 1.2])  # a free centre's typical error: along the view, up
+
+
+def frames(n: int) -> list[PTZCamera]:
+    """One camera panning across the pitch while zooming and tilting."""
+    t = np.linspace(0.0, 1.0, n)
+    return [PTZCamera(2000 + 1500 * ti, np.radians(-25 + 50 * ti),
+                      np.radians(-12 + 3 * np.sin(5 * ti)), CENTER, SIZE) for ti in t]
+
+
+def samples_from(cams: list[PTZCamera], center: np.ndarray) -> CenterSamples:
+    """Each frame's edges kept with the camera at ``center`` nearest to its true view (what a
+    frame refined at the wrong centre looks like: the image fits, the physics does not)."""
+    s = CenterSamples(TEMPLATE)
+    for cam in cams:
+        edges = render_edges(cam.homography, TEMPLATE, SIZE, line_width_px=3.0)
+        s.add(observe(edges), fit_camera(cam.homography, SIZE, center, cam))
+    return s
+
+
+def test_joint_centre_converges_to_the_true_centre():
+    cams = frames(12)
+    s = samples_from(cams, CENTER + OFF)
+    fit = s.fit(CENTER + OFF)
+    assert np.linalg.norm(fit.center - CENTER) < 0.25, fit.center - CENTER
+    assert fit.cost < fit.start_cost
+    # the frames' own cameras follow: pan, tilt and focal length near the truth
+    pan = np.degrees(fit.cameras[:, 1] - [c.pan for c in cams])
+    tilt = np.degrees(fit.cameras[:, 2] - [c.tilt for c in cams])
+    size = s.views[0].camera[:2] * 2  # the samples' (w, h): the level's
+    focal = np.exp(fit.cameras[:, 0]) / [c.scaled(tuple(size)).focal_length for c in cams] - 1
+    assert np.abs(pan).max() < 0.05 and np.abs(tilt).max() < 0.05
+    assert np.abs(focal).max() < 0.01
+    # and the fit holds there when started at the truth
+    again = samples_from(cams, CENTER).fit(CENTER)
+    assert np.linalg.norm(again.center - CENTER) < 0.25
+
+
+def test_one_frame_is_not_enough():
+    with pytest.raises(ValueError, match="at least two frames"):
+        fit_center(samples_from(frames(1), CENTER).views, np.zeros((1, 4)), CENTER)
+
+
+def test_samples_are_thinned_evenly_and_merged():
+    cams = frames(4)
+    s = samples_from(cams, CENTER)
+    edges = observe(render_edges(cams[0].homography, TEMPLATE, SIZE, line_width_px=3.0))
+    for _ in range(MAX_SAMPLES):
+        s.add(edges, cams[0])
+    assert s.added == 4 + MAX_SAMPLES and MAX_SAMPLES // 2 < len(s) <= MAX_SAMPLES
+    assert s.views[0].problem[1].dtype == np.float16  # maps kept small
+    other = samples_from(cams, CENTER)
+    s.extend(other)
+    assert s.added == 8 + MAX_SAMPLES and len(s) <= MAX_SAMPLES
+    np.testing.assert_allclose(s.median_center(), CENTER)
