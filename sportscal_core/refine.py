@@ -413,13 +413,13 @@ class ViewProblem:
     compiled kernels take it (for fits over several frames: :mod:`~sportscal_core.center_fit`)."""
 
     problem: tuple  # the kernels' view of the level (see :func:`align_batch`)
-    camera: np.ndarray  # (4,) cx, cy (full-res px), level scale, base tilt (rad)
+    camera: np.ndarray  # (4,) cx, cy (px of the camera's image), level scale, base tilt (rad)
 
 
 def view_problem(levels: Sequence[DistanceLevel], template: FieldTemplate, cam: PTZCamera,
                  config: RefineConfig = RefineConfig()) -> ViewProblem:
     """The finest level's problem of an edge image (its pyramid) with the template points
-    near ``cam``'s view (full-resolution camera)."""
+    near ``cam``'s view (a camera for the edge image's size)."""
     finest = len(levels) - 1
     level = levels[finest]
     prob = _LevelProblem(level, template_model(template), config, finest)

@@ -17,8 +17,8 @@ a right pose do not jump a line; a relocalised frame still has to pass it): the 
 :meth:`~sportscal_core.trust.TrustRules.judge_tracked`.
 
 The centre of a broadcast camera does not move during a match, and a programme cuts between
-a few such cameras. Once enough consecutive frames of one camera were tracked with high
-confidence, one centre is fitted to all of them (:mod:`~sportscal_core.center_fit`: in one
+a few such cameras. Once enough frames of one camera were tracked (and trusted), one centre
+is fitted to all of them (:mod:`~sportscal_core.center_fit`: in one
 frame centre, pan and zoom trade off, over frames at other pan, tilt and zoom they do not)
 and fixed for that camera; from then on its frames, tracked or relocalised (a cut back to
 it), solve only f, pan, tilt and roll, and its confident frames keep being collected and the
@@ -61,15 +61,15 @@ class TrackerConfig:
         max_observed_points=(100, 800)))
     """Refinement from the previous frame: the finest level only."""
     center_frames: int = 25
-    """Consecutive high-confidence frames of one camera before its centre is fitted and fixed
-    (0: never fix centres)."""
+    """Frames (at least ``center_confidence``) of one camera, with no trusted relocalisation
+    between them, before its centre is fitted and fixed (0: never fix centres)."""
     center_refit_frames: int = 25
-    """A fixed centre is fitted again after every this many more high-confidence frames of
-    its camera (0: never)."""
+    """A fixed centre is fitted again after every this many more such frames of its camera
+    (0: never)."""
     center_confidence: float = 0.5
-    """Frames at least this confident feed the centre estimate (the bundled bag, classical
-    detector, position error after 25 frames, median / p95: 0.5: 0.18 / 0.57 m; 0.6: 0.34 /
-    8.5 m, its first 25 such frames come late)."""
+    """Frames at least this confident feed the centre estimate. 0.5, the trust threshold:
+    on the bundled bag (classical detector) 0.6 left the centre free 20 frames longer and
+    0.8 never fixed it."""
     center_fit_lag_frames: int = 5
     """A centre fit runs in a thread beside tracking (the alignment kernels release the GIL)
     on the frames kept so far; its centre is taken this many frames later, waiting for it
@@ -88,7 +88,7 @@ class _CenterFitJob:
     result: Future          # -> the fitted centre (m)
     samples: CenterSamples  # the frames it fits
     index: int | None       # the fixed centre it fits again; None: a camera without one
-    stretch: int            # the tracker's stretch (frames since a relocalisation) it began in
+    stretch: int            # the tracker's stretch (since a trusted relocalisation) it began in
     due: int                # the tracker's frame count at which its centre is taken
 
 
@@ -114,7 +114,8 @@ class Tracker:
         self._fit: _CenterFitJob | None = None
         self._pool: ThreadPoolExecutor | None = None  # runs the centre fits
         self._frames = 0  # frames seen
-        self._stretch = 0  # relocalisations and resets so far
+        self._stretch = 0  # trusted relocalisations and resets so far
+
     @property
     def center(self) -> np.ndarray | None:
         """The first fixed centre (the first camera that was tracked long enough)."""
@@ -217,8 +218,9 @@ class Tracker:
         nearest fixed centre explains the edges as well (cost at most ``SAME_COST`` higher),
         else a camera without a fixed centre. Cameras a few metres apart fit one frame
         almost equally well, with pan and tilt off by a degree: the cost decides, not the
-        distance (a zoomed view's free centre can be 10 m off its camera's). Either way it is refined once more, as tracking would: the
-        relocalised camera is often not yet at the bottom of the flat centre-pan valley.
+        distance (a zoomed view's free centre can be 10 m off its camera's). Either way it
+        is refined once more, as tracking would: the relocalised camera is often not yet at
+        the bottom of the flat centre-pan valley.
         Returns the alignment and the index of the known camera's centre (None: none)."""
         free = self._refine_from(levels, a.camera, None)
         free = free if free.cost <= a.cost else a
