@@ -17,24 +17,29 @@ a right pose do not jump a line; a relocalised frame still has to pass it): the 
 :meth:`~sportscal_core.trust.TrustRules.judge_tracked`.
 
 The centre of a broadcast camera does not move during a match, and a programme cuts between
-a few such cameras. Once enough consecutive frames of one camera were tracked with high
-confidence, their median centre is fixed for that camera; from then on its frames, tracked or
-relocalised (a cut back to it), solve only f, pan, tilt and roll (steadier: the centre and
-pan trade off against each other when both are free). With a ``center_file`` the fixed
-centres are stored and a restart starts from them.
+a few such cameras. Once enough frames of one camera were tracked (and trusted), one centre
+is fitted to all of them (:mod:`~sportscal_core.center_fit`: in one
+frame centre, pan and zoom trade off, over frames at other pan, tilt and zoom they do not)
+and fixed for that camera; from then on its frames, tracked or relocalised (a cut back to
+it), solve only f, pan, tilt and roll, and its confident frames keep being collected and the
+centre fitted again every ``center_refit_frames``. With a ``center_file`` the fixed centres
+are stored (after every fit) and a restart starts from them.
 """
 from __future__ import annotations
 
 import json
 import time
+from concurrent.futures import Future, ThreadPoolExecutor
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
 
 from .camera import PTZCamera
+from .camera_fit import fit_camera
+from .center_fit import CenterSamples
 from .pipeline import Calibrator, CameraEstimate
-from .refine import Alignment, RefineConfig, observe, refine
+from .refine import Alignment, DistancePyramid, RefineConfig, observe, refine
 
 TRACKING = "tracking"
 RELOCALISING = "relocalising"
@@ -42,6 +47,9 @@ LOST = "lost"
 SAME_COST = 0.01
 """Robust-cost margin (of 1) within which a known camera's fixed centre explains a
 relocalised frame as well as a free centre does."""
+SAME_CENTER_M = 1.0
+"""A camera's first fitted centre this close to a fixed one is that camera's (fitted centres
+are within about 0.5 m of the truth, a programme's cameras metres apart)."""
 
 
 @dataclass(frozen=True)
@@ -53,15 +61,35 @@ class TrackerConfig:
         max_observed_points=(100, 800)))
     """Refinement from the previous frame: the finest level only."""
     center_frames: int = 25
-    """Consecutive high-confidence frames of one camera before its centre is fixed (0: never
-    fix centres)."""
-    center_confidence: float = 0.8
-    """Frames at least this confident feed the centre estimate."""
+    """Frames (at least ``center_confidence``) of one camera, with no trusted relocalisation
+    between them, before its centre is fitted and fixed (0: never fix centres)."""
+    center_refit_frames: int = 25
+    """A fixed centre is fitted again after every this many more such frames of its camera
+    (0: never)."""
+    center_confidence: float = 0.5
+    """Frames at least this confident feed the centre estimate. 0.5, the trust threshold:
+    on the bundled bag (classical detector) 0.6 left the centre free 20 frames longer and
+    0.8 never fixed it."""
+    center_fit_lag_frames: int = 5
+    """A centre fit runs in a thread beside tracking (the alignment kernels release the GIL)
+    on the frames kept so far; its centre is taken this many frames later, waiting for it
+    if need be, so that results do not depend on timing (0: in the frame that starts it)."""
     same_camera_m: float = 5.0
     """A pose whose centre is within this distance of a fixed centre is that camera's."""
     hold_frames: int = 12
     """Refused frames in a row (a player across the lines, a graphics wipe) through which the
     last trusted pose is kept to track the next frame from (0: lost at once)."""
+
+
+@dataclass(frozen=True)
+class _CenterFitJob:
+    """A centre fit running beside tracking."""
+
+    result: Future          # -> the fitted centre (m)
+    samples: CenterSamples  # the frames it fits
+    index: int | None       # the fixed centre it fits again; None: a camera without one
+    stretch: int            # the tracker's stretch (since a trusted relocalisation) it began in
+    due: int                # the tracker's frame count at which its centre is taken
 
 
 class Tracker:
@@ -82,8 +110,13 @@ class Tracker:
             self.centers = load_centers(self.center_file)
         self._previous: PTZCamera | None = None
         self._misses = 0  # refused frames in a row since the last trusted one
-        self._track_center: np.ndarray | None = None  # fixed centre of the tracked camera
-        self._pending: list[np.ndarray] = []  # centres of the current, not yet fixed camera
+        self._track_index: int | None = None  # index of the tracked camera's fixed centre
+        self._pending = CenterSamples(calibrator.template)  # the camera without one yet
+        self._samples: dict[int, CenterSamples] = {}  # frames of each fixed centre
+        self._fit: _CenterFitJob | None = None
+        self._pool: ThreadPoolExecutor | None = None  # runs the centre fits
+        self._frames = 0  # frames seen
+        self._stretch = 0  # trusted relocalisations and resets so far
 
     @property
     def center(self) -> np.ndarray | None:
@@ -98,30 +131,43 @@ class Tracker:
 
     def reset(self) -> None:
         """Forget the previous pose (e.g. on a known cut); fixed centres are kept."""
-        self._previous = self._track_center = None
-        self._pending = []
+        self._previous = self._track_index = None
+        self._pending = CenterSamples(self.calibrator.template)
         self._misses = 0
+        self._stretch += 1
 
     def _miss(self) -> None:
         """A refused frame: keep the last trusted pose for up to ``hold_frames`` of them."""
         self._misses += 1
         if self._misses > self.config.hold_frames:
-            self._previous = self._track_center = None
+            self._previous = self._track_index = None
 
-
+    @property
+    def _track_center(self) -> np.ndarray | None:
+        """The fixed centre of the tracked camera (None: free)."""
+        return None if self._track_index is None else self.centers[self._track_index]
 
     def fixed_center(self, center: np.ndarray) -> np.ndarray | None:
         """The fixed centre nearest to ``center`` (m), if one is within ``same_camera_m``."""
+        index = self._fixed_index(center)
+        return None if index is None else self.centers[index]
+
+    def _fixed_index(self, center: np.ndarray, within_m: float | None = None) -> int | None:
+        """Index in ``centers`` of the fixed centre nearest to ``center`` (m) if one is
+        within ``within_m`` (default ``same_camera_m``)."""
         if not self.centers:
             return None
         d = np.linalg.norm(np.array(self.centers) - center, axis=1)
-        return self.centers[int(d.argmin())] if d.min() < self.config.same_camera_m else None
+        within = self.config.same_camera_m if within_m is None else within_m
+        return int(d.argmin()) if d.min() < within else None
 
     def update(self, edges: np.ndarray, image: np.ndarray | None = None) -> CameraEstimate:
         """Calibrate the next edge image of the stream; with the frame itself (``image``, BGR
         or mono at the edges' size) a trusted pose is also checked against the picture
         (:meth:`Calibrator.check_image`). Another aspect than the database's is tracked
         inside black bars (:mod:`letterbox`)."""
+        self._frames += 1
+        self._take_fit()
         box = self.calibrator.letterboxed(edges)
         if box is None:
             return self._update(edges, image)
@@ -149,14 +195,15 @@ class Tracker:
             if est.ok and image is not None:
                 est = cal.check_image(est, image, region)
             if est.ok:
-                return self._accept(est)
+                return self._accept(est, levels)
             t1 = t2
-        self._pending = []  # a cut or a loss: the next frames may be another camera
         a, retrieve_ms = cal.relocalise(edges, levels)
         if cal.judge(a)[0]:  # (an untrusted frame publishes nothing: no time spent on it)
-            a, self._track_center = self._identify(levels, a)
-        else:
-            self._track_center = None
+            # found again, perhaps after a cut: from here on it may be another camera (a
+            # refused frame keeps the held pose's camera, tracked again next frame)
+            self._pending = CenterSamples(cal.template)
+            self._stretch += 1
+            a, self._track_index = self._identify(levels, a)
         t2 = time.perf_counter()
         timing.update(retrieve=retrieve_ms, refine=1e3 * (t2 - t1) - retrieve_ms,
                       total=1e3 * (t2 - t0))
@@ -164,27 +211,33 @@ class Tracker:
         if est.ok and image is not None:
             est = cal.check_image(est, image, region)
         if est.ok:
-            return self._accept(est)
+            return self._accept(est, levels)
         self._miss()
         return replace(est, state=LOST)
 
-    def _identify(self, levels, a: Alignment) -> tuple[Alignment, np.ndarray | None]:
+    def _identify(self, levels, a: Alignment) -> tuple[Alignment, int | None]:
         """Which camera a relocalised alignment (centre free) shows: a known one when the
         nearest fixed centre explains the edges as well (cost at most ``SAME_COST`` higher),
         else a camera without a fixed centre. Cameras a few metres apart fit one frame
         almost equally well, with pan and tilt off by a degree: the cost decides, not the
-        distance alone. Either way it is refined once more, as tracking would: the
-        relocalised camera is often not yet at the bottom of the flat centre-pan valley.
-        With a mount the relocalised centre (within the mount's tolerance) is the shot's."""
+        distance (a zoomed view's free centre can be 10 m off its camera's). Either way it
+        is refined once more, as tracking would: the relocalised camera is often not yet at
+        the bottom of the flat centre-pan valley. With a mount it is the mount's camera (the
+        first centre).
+        Returns the alignment and the index of the known camera's centre (None: none)."""
         if self.calibrator.mount is not None:
-            return a, a.camera.center
+            return a, 0
         free = self._refine_from(levels, a.camera, None)
         free = free if free.cost <= a.cost else a
-        center = self.fixed_center(free.camera.center)
-        if center is not None:
-            fixed = self._refine_from(levels, free.camera, center)
+        index = self._fixed_index(free.camera.center, np.inf)
+        if index is not None:
+            # from the camera at that centre nearest to the free one's view: the short
+            # refinement alone does not get there from a centre metres away
+            start = fit_camera(free.homography, free.camera.image_size, self.centers[index],
+                               free.camera, free.camera.base_tilt)
+            fixed = self._refine_from(levels, start, self.centers[index])
             if fixed.cost <= free.cost + SAME_COST:
-                return fixed, center
+                return fixed, index
         return free, None
 
     def _refine_from(self, levels, camera: PTZCamera, center: np.ndarray | None) -> Alignment:
@@ -194,22 +247,85 @@ class Tracker:
         cfg = replace(self.config.refine, free_center=center is None)
         return refine(levels, self.calibrator.template, [start], cfg)
 
-    def _accept(self, est: CameraEstimate) -> CameraEstimate:
+    def _accept(self, est: CameraEstimate, levels: DistancePyramid) -> CameraEstimate:
         self._previous, self._misses = est.camera, 0
-        cfg = self.config
-        if (cfg.center_frames > 0 and est.confidence >= cfg.center_confidence
-                and self._track_center is None):
-            if self._pending and np.linalg.norm(np.median(self._pending, axis=0)
-                                                - est.camera.center) >= cfg.same_camera_m:
-                self._pending = []
-            self._pending.append(est.camera.center)
-            if len(self._pending) >= cfg.center_frames:
-                self._track_center = np.median(np.array(self._pending), axis=0)
-                self.centers.append(self._track_center)
-                self._pending = []
-                if self.center_file is not None:
-                    save_centers(self.center_file, self.centers)
+        if self.config.center_frames > 0 and est.confidence >= self.config.center_confidence:
+            self._sample(levels, est.camera)
         return est
+
+    def _sample(self, levels: DistancePyramid, camera: PTZCamera) -> None:
+        """Keep a confident frame for its camera's centre (not while a fit runs); start the
+        fit of the centre after ``center_frames`` of a camera without one, and again every
+        ``center_refit_frames`` of a camera with one."""
+        if self._fit is not None:
+            return
+        cfg, template = self.config, self.calibrator.template
+        index = self._track_index
+        if index is None:
+            pending = self._pending
+            if len(pending) and np.linalg.norm(pending.median_center() - camera.center) \
+                    >= cfg.same_camera_m:
+                pending = self._pending = CenterSamples(template)
+            pending.add(levels, camera)
+            if pending.added >= cfg.center_frames:
+                self._pending = CenterSamples(template)
+                self._start_fit(pending, pending.median_center(), None)
+            return
+        samples = self._samples.setdefault(index, CenterSamples(template))
+        samples.add(levels, camera)
+        if cfg.center_refit_frames and not samples.added % cfg.center_refit_frames:
+            self._start_fit(samples, self.centers[index], index)
+
+    def _start_fit(self, samples: CenterSamples, start: np.ndarray, index: int | None) -> None:
+        """Fit ``samples``' centre from ``start`` (m) in the fit thread (see
+        ``center_fit_lag_frames``)."""
+        if self._pool is None:
+            self._pool = ThreadPoolExecutor(1, thread_name_prefix="sportscal-center-fit")
+        self._fit = _CenterFitJob(self._pool.submit(_fitted, samples, start), samples, index,
+                                  self._stretch, self._frames + self.config.center_fit_lag_frames)
+        self._take_fit()
+
+    def _take_fit(self) -> None:
+        """Take the running fit's centre once it is due: a fixed centre moves to it; a camera
+        without one gets it, or joins the known camera it is within :data:`SAME_CENTER_M` of
+        (whose centre is then fitted again with the frames of both); the tracked camera
+        keeps it while no relocalisation came between."""
+        job = self._fit
+        if job is None or self._frames < job.due:
+            return
+        self._fit = None
+        center = job.result.result()
+        mount = self.calibrator.mount
+        if mount is not None:  # a fitted centre stays within the mount's tolerance
+            off = center - mount.center
+            center = mount.center + off * min(1.0, mount.tolerance_m
+                                              / max(float(np.linalg.norm(off)), 1e-12))
+        if job.index is not None:
+            self.centers[job.index] = center
+        else:
+            index = self._fixed_index(center, SAME_CENTER_M)
+            known = index is not None
+            if not known:
+                self.centers.append(center)
+                index = len(self.centers) - 1
+                self._samples[index] = job.samples
+            if job.stretch == self._stretch:
+                self._track_index = index
+            if known:
+                samples = self._samples.setdefault(index, CenterSamples(job.samples.template))
+                samples.extend(job.samples)
+                self._start_fit(samples, self.centers[index], index)
+        if self.center_file is not None:
+            save_centers(self.center_file, self.centers)
+
+
+def _fitted(samples: CenterSamples, start: np.ndarray) -> np.ndarray:
+    """The centre (m) fitted to a camera's frames from ``start`` (``start`` itself when there
+    are too few frames to fit)."""
+    try:
+        return samples.fit(start).center
+    except ValueError:
+        return start
 
 
 def save_centers(path: Path, centers: list[np.ndarray]) -> None:
