@@ -8,8 +8,8 @@ centre down. :func:`fit_center` minimises the sum of the frames' robust alignmen
 (:mod:`~sportscal_core.refine`, on each frame's finest distance level) over f, pan, tilt and
 roll per frame and one centre C shared by all: Levenberg-Marquardt whose normal equations
 are block-arrow shaped (4 x 4 per frame, 3 x 3 for the centre), solved through the Schur
-complement on the centre for all frames at once. Units: f px, angles rad, centre m in the
-field frame. :class:`CenterSamples` keeps the frames of one camera to fit, on a finer level
+complement on the centre for all frames at once. Units: log f of f in px, angles rad, centre
+m in the field frame. :class:`CenterSamples` keeps the frames of one camera to fit, on a finer level
 than tracking's (:data:`SAMPLE_CONFIG`).
 """
 from __future__ import annotations
@@ -124,32 +124,33 @@ class CenterSamples:
     def add(self, levels: DistancePyramid, camera: PTZCamera) -> None:
         """Keep a frame (its distance pyramid: the edge image, resized copies cached) and
         its camera (at most :data:`MAX_SAMPLES`, thinned evenly)."""
-        if len(self.views) >= MAX_SAMPLES:
-            for kept in (self.views, self.cameras, self.centers):
-                del kept[::2]
         h, w = levels.edges.shape
         width = min(self.config.level_widths[-1], w)
         size = (width, max(1, round(h * width / w)))
         view = view_problem(observe(levels.resized(size), self.config), self.template,
                             camera.scaled(size), self.config)
         problem = view.problem
-        self.views.append(replace(view, problem=(problem[0], problem[1].astype(np.float16),
-                                                 *problem[2:])))
-        self.cameras.append(np.array([np.log(camera.focal_length * width / w), camera.pan,
-                                      camera.tilt, camera.roll]))
-        self.centers.append(np.asarray(camera.center, dtype=np.float64))
+        self._keep(replace(view, problem=(problem[0], problem[1].astype(np.float16),
+                                          *problem[2:])),
+                   np.array([np.log(camera.focal_length * width / w), camera.pan, camera.tilt,
+                             camera.roll]),
+                   np.asarray(camera.center, dtype=np.float64))
         self.added += 1
 
     def extend(self, other: "CenterSamples") -> None:
         """Keep ``other``'s frames too (frames of the same camera), thinned as by :meth:`add`."""
-        for view, camera, center in zip(other.views, other.cameras, other.centers):
-            if len(self.views) >= MAX_SAMPLES:
-                for kept in (self.views, self.cameras, self.centers):
-                    del kept[::2]
-            self.views.append(view)
-            self.cameras.append(camera)
-            self.centers.append(center)
+        for kept in zip(other.views, other.cameras, other.centers):
+            self._keep(*kept)
         self.added += other.added
+
+    def _keep(self, view: ViewProblem, camera: np.ndarray, center: np.ndarray) -> None:
+        """Keep one frame; when full, drop every other kept one first."""
+        if len(self.views) >= MAX_SAMPLES:
+            for kept in (self.views, self.cameras, self.centers):
+                del kept[::2]
+        self.views.append(view)
+        self.cameras.append(camera)
+        self.centers.append(center)
 
     def median_center(self) -> np.ndarray:
         """Median (3,) of the frames' own centres (m)."""

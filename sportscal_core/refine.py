@@ -489,7 +489,8 @@ def refine(levels: Sequence[DistanceLevel], template: FieldTemplate,
     camera = (frame[0] / 2.0, frame[1] / 2.0, level.scale, frame[2])
     m = ptz_homographies(params[:1], np.zeros((0, 3)), *camera)
     prob.restrict_to_view(m)
-    last_free = bool(config.tight_truncation_px) or config.schedule[-1][3]
+    # the centre free or held as the last stage solved it (a tight pass frees it)
+    last_free = bool(config.tight_truncation_px) or not config.schedule or config.schedule[-1][3]
     covariance = camera_covariance(prob.problem, p, camera, config.free_center and last_free)
     if config.polish_iterations:
         d, _ = prob.search(HOMOGRAPHY, np.zeros((1, 8)), config.polish_iterations, m0=m)
