@@ -25,7 +25,9 @@ from .refine import DistancePyramid, RefineConfig, ViewProblem, observe, view_pr
 
 MAX_SAMPLES = 40
 """Frames a :class:`CenterSamples` keeps; when full, every other one is dropped, so the kept
-ones stay spread over the whole stretch."""
+ones stay spread over the whole stretch. At least ``TrackerConfig.center_frames`` (a first
+fit uses them all: 24 left 13 of the bundled bag's first 25 and its p95 position error went
+from 0.57 to 3 m)."""
 
 
 @dataclass(frozen=True)
