@@ -142,18 +142,31 @@ def homographies(focal_length, pan, tilt, roll, center, image_size: ImageSize,
     return h
 
 
-def apply_homography(h: np.ndarray, points: np.ndarray) -> np.ndarray:
-    """Map (N, 2) points by H (3, 3); returns (N, 2) (points with w = 0 become inf/nan)."""
+NEAR_W = 1e-9
+"""The one "in front of the camera" test (:func:`to_image`): a point maps to w > NEAR_W times
+max|H|, H's sign as built (:func:`homography`: w is the depth along the optical axis), so the
+test does not depend on H's scale; the renderer clips at the same near plane."""
+
+
+def to_image(h: np.ndarray, points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Pixels (N, 2) and in-front flags (N,) of points mapped by H (3, 3): field points (N, 2)
+    or homogeneous (N, 3); or by a projection P (3, 4): points (N, 3) in metres. A point at
+    w = 0 maps to inf/nan (flagged behind)."""
     p = np.asarray(points, dtype=np.float64)
-    q = p @ h[:, :2].T + h[:, 2]
+    q = p @ h.T if p.shape[-1] == h.shape[1] else p @ h[:, :-1].T + h[:, -1]
     with np.errstate(divide="ignore", invalid="ignore"):
-        return q[:, :2] / q[:, 2:3]
+        return q[:, :2] / q[:, 2:3], q[:, 2] > NEAR_W * np.abs(h).max()
+
+
+def apply_homography(h: np.ndarray, points: np.ndarray) -> np.ndarray:
+    """Map (N, 2) or homogeneous (N, 3) points by H (3, 3); returns (N, 2) (points with w = 0
+    become inf/nan)."""
+    return to_image(h, points)[0]
 
 
 def front_of_camera(h: np.ndarray, points: np.ndarray) -> np.ndarray:
-    """(N,) bool: field points (N, 2) in front of the camera of H (w > 0, H's sign as built)."""
-    p = np.asarray(points, dtype=np.float64)
-    return p @ h[2, :2] + h[2, 2] > 0
+    """(N,) bool: field points (N, 2) or (N, 3) in front of the camera of H (:data:`NEAR_W`)."""
+    return to_image(h, points)[1]
 
 
 @dataclass(frozen=True)

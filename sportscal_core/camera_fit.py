@@ -17,7 +17,7 @@ from __future__ import annotations
 import numpy as np
 
 from .camera import BASE_TILT_LEVEL, ImageSize, PTZCamera, homographies, intrinsics, \
-    nearest_rotation, ptz_angles
+    nearest_rotation, ptz_angles, to_image
 
 GRID = (16, 9)
 """Image grid (columns, rows) of the fit residuals."""
@@ -71,9 +71,8 @@ def ground_grid(h: np.ndarray, image_size: ImageSize, grid: tuple[int, int] = GR
     w, hgt = image_size
     u, v = np.meshgrid(np.linspace(0, w, grid[0]), np.linspace(0, hgt, grid[1]))
     px = np.stack([u.ravel(), v.ravel()], axis=1)
-    x = np.concatenate([px, np.ones((len(px), 1))], axis=1) @ np.linalg.inv(h).T
-    front = x[:, 2] > 1e-12
-    pts = x[front, :2] / x[front, 2:3]
+    pts, front = to_image(np.linalg.inv(h), px)  # front: the pixel's ray meets the ground ahead
+    pts = pts[front]
     near = np.linalg.norm(pts, axis=1) < max_distance_m
     return px[front][near], pts[near]
 

@@ -43,7 +43,7 @@ from typing import Any, Iterator, Sequence
 import cv2
 import numpy as np
 
-from .camera import at_width
+from .camera import NEAR_W, at_width
 
 __all__ = [
     "SIMPLIFY_TOL_M",
@@ -59,7 +59,6 @@ __all__ = [
 
 SHIFT = 4  # fractional bits of the fixed-point coordinates handed to OpenCV (1/16 px)
 _ONE = float(1 << SHIFT)
-W_EPS = 1e-9  # near plane on w after scaling H so that max|H| = 1
 DEFAULT_LINE_WIDTH_PX = 4.0  # at the reference width (1 px at the 320 px feature input)
 _CHUNK = 48  # cameras per vectorised chunk (keeps (chunk, P, 5) float64 in cache)
 SIMPLIFY_TOL_M = 1e-3  # template polylines are thinned (Douglas-Peucker) to this deviation, m
@@ -254,7 +253,7 @@ def _planes(w: int, h: int, guard: float) -> tuple[np.ndarray, np.ndarray]:
     x0, x1 = -0.5 - guard, w - 0.5 + guard
     y0, y1 = -0.5 - guard, h - 0.5 + guard
     c = np.array([[0, 0, 1], [1, 0, -x0], [-1, 0, x1], [0, 1, -y0], [0, -1, y1]], dtype=np.float64)
-    o = np.array([W_EPS, 0, 0, 0, 0], dtype=np.float64)
+    o = np.array([NEAR_W, 0, 0, 0, 0], dtype=np.float64)  # H scaled to max|H| = 1
     return c, o
 
 

@@ -37,7 +37,8 @@ import numpy as np
 
 from .alignment_kernel import (CAMERA, HOMOGRAPHY, align_batch, lm_batch,
                                points_near_view, ptz_homographies)
-from .camera import CameraBatch, PTZCamera, at_width
+from .camera import (CameraBatch, PTZCamera, apply_homography, at_width, front_of_camera,
+                     to_image)
 from .engine import render_edges, truncated_distance
 from .fields import FieldTemplate
 from .uncertainty import camera_covariance
@@ -365,8 +366,7 @@ class _LevelProblem:
         weak = np.flatnonzero((seen > 1) & (on_edge < self.config.missing_support * seen))
         if not len(weak):
             return 0.0
-        q = self.points[vis] @ m.T
-        u = q[:, :2] / q[:, 2:3]
+        u = apply_homography(m, self.points[vis])
         return float(max(np.hypot(*np.ptp(u[owner == k], axis=0)) for k in weak)
                      / at_width(1.0, self.level.size[0]))
 
@@ -441,12 +441,8 @@ def _polish_acceptable(polished: np.ndarray, camera: np.ndarray, points: np.ndar
     def area(h: np.ndarray) -> float:
         return abs(np.linalg.det(h)) / np.linalg.norm(h) ** 3
 
-    r = points @ camera.T
-    with np.errstate(divide="ignore", invalid="ignore"):
-        u = r[:, :2] / r[:, 2:]
-    seen = (r[:, 2] > 0) & (u[:, 0] >= 0) & (u[:, 0] <= size[0]) & (u[:, 1] >= 0) & \
-        (u[:, 1] <= size[1])
-    if not np.all(np.isfinite(polished)) or not ((points[seen] @ polished[2]) > 0).all():
+    seen = _in_view(camera, points, size)
+    if not np.all(np.isfinite(polished)) or not front_of_camera(polished, points[seen]).all():
         return False
     ratio = area(polished) / area(camera)
     return 1.0 / max_area_change <= ratio <= max_area_change
@@ -526,10 +522,10 @@ def _structure_mask(cam: PTZCamera, template: FieldTemplate, level: DistanceLeve
     mask = np.zeros((h, w), np.uint8)
     tol = max(1, int(np.ceil(at_width(config.unexplained_tol_px, w))))
     for corners in template.structures():
-        q = corners @ cam.P[:, :3].T + cam.P[:, 3]
-        if not (q[:, 2] > 0).all():
+        u, front = to_image(cam.P, corners)
+        if not front.all():
             continue
-        hull = cv2.convexHull(np.round(q[:, :2] / q[:, 2:3] * level.scale).astype(np.int32))
+        hull = cv2.convexHull(np.round(u * level.scale).astype(np.int32))
         cv2.fillConvexPoly(mask, hull, 1)
         cv2.polylines(mask, [hull], True, 1, 2 * tol)
     return mask
@@ -560,17 +556,20 @@ def _unexplained_stretch(level: DistanceLevel, template: FieldTemplate, m: np.nd
     return float(np.hypot(box[1:, 2] - 2 * grow, box[1:, 3] - 2 * grow).max() * to_1280)
 
 
+def _in_view(h: np.ndarray, points: np.ndarray, size: tuple[int, int]) -> np.ndarray:
+    """(N,) bool: homogeneous field points (N, 3) in front of the camera of H and inside the
+    picture of ``size`` (w, h) px."""
+    u, front = to_image(h, points)
+    return front & (u[:, 0] >= 0) & (u[:, 0] <= size[0]) & (u[:, 1] >= 0) & (u[:, 1] <= size[1])
+
+
 def visible_structure(template: FieldTemplate, h_full: np.ndarray, image_size: tuple[int, int],
                       min_length_m: float = 3.0) -> int:
     """What the markings in view pin down (1 per straight line, 2 per curve with at least
     ``min_length_m`` of marking inside the image): below about 3 a single image cannot
     determine the camera."""
     model = template_model(template)
-    q = model.points @ np.asarray(h_full, dtype=np.float64).T
-    with np.errstate(divide="ignore", invalid="ignore"):
-        u = q[:, :2] / q[:, 2:3]
-    w, h = image_size
-    inside = (q[:, 2] > 1e-12) & (u[:, 0] >= 0) & (u[:, 0] <= w) & (u[:, 1] >= 0) & (u[:, 1] <= h)
+    inside = _in_view(np.asarray(h_full, dtype=np.float64), model.points, image_size)
     counts = np.bincount(model.owner[inside], minlength=len(model.structure))
     min_points = max(1, round(min_length_m / POINT_SPACING_M))
     return int(((counts >= min_points) * model.structure).sum())

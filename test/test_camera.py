@@ -7,7 +7,8 @@ import numpy as np
 import pytest
 
 from sportscal_core.camera import (CameraBatch, PTZCamera, aim_points, apply_homography,
-                                   front_of_camera, homographies, ptz_angles, ptz_rotation)
+                                   front_of_camera, homographies, ptz_angles, ptz_rotation,
+                                   to_image)
 from sportscal_core.camera_fit import decompose_homography, fit_camera, normalize_homography
 from sportscal_core.prior import load_prior
 
@@ -113,6 +114,27 @@ def test_front_of_camera():
     cam = PTZCamera(2000.0, 0.0, np.radians(-10), [52.5, -40.0, 15.0])
     inside = front_of_camera(cam.homography, np.array([[52.5, 30.0], [52.5, -60.0]]))
     assert inside.tolist() == [True, False]
+
+
+def test_one_in_front_test_for_h_homogeneous_points_and_p():
+    """to_image: the same pixels and the same in-front flags for field points through H, the
+    same points homogeneous, any positive scale of H, and their 3-D points through P; a point
+    on the camera's plane (w = 0) is behind, and a negative scale turns every flag."""
+    cam = PTZCamera(2000.0, 0.3, np.radians(-10), [52.5, -40.0, 15.0])
+    pts = np.array([[52.5, 30.0], [80.0, 10.0], [52.5, -60.0], [10.0, -45.0]])
+    hom = np.c_[pts, np.ones(len(pts))]
+    u, front = to_image(cam.homography, pts)
+    for h, p in ((cam.homography, hom), (1e-6 * cam.homography, pts),
+                 (1e6 * cam.homography, hom), (cam.P, np.c_[pts, np.zeros(len(pts))])):
+        u2, front2 = to_image(h, p)
+        assert front2.tolist() == front.tolist() == [True, True, False, False]
+        np.testing.assert_allclose(u2[front2], u[front], rtol=1e-9)
+    assert not to_image(-cam.homography, pts)[1][:2].any()
+    axis = cam.R[2]  # optical axis, field frame: the ground point of depth 0 lies behind the foot
+    on_plane = cam.center[:2] + cam.center[2] * axis[2] / np.hypot(*axis[:2]) \
+        * axis[:2] / np.hypot(*axis[:2])
+    assert abs((np.r_[on_plane, 0.0] - cam.center) @ axis) < 1e-9
+    assert not to_image(cam.homography, on_plane[None])[1][0]
 
 
 def test_projection_matrix_round_trip():

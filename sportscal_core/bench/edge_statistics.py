@@ -30,7 +30,7 @@ from dataclasses import dataclass, field
 import cv2
 import numpy as np
 
-from ..camera import ImageSize
+from ..camera import ImageSize, to_image
 from ..engine import render_edges, render_surface_mask
 from ..fields import FieldTemplate
 
@@ -74,9 +74,8 @@ def marking_runs(h: np.ndarray, template: FieldTemplate, size: ImageSize,
     """Every visible stretch of every template polyline through H_field_to_image ``h``."""
     w, hgt = size
     pts, ids = template.sample_points_with_ids(step_m)
-    hom = np.c_[pts, np.ones(len(pts))] @ np.asarray(h, np.float64).T
-    front = hom[:, 2] > 1e-9
-    xy = hom[:, :2] / np.where(front, hom[:, 2], 1.0)[:, None]
+    xy, front = to_image(np.asarray(h, np.float64), pts)
+    xy[~front] = 0.0  # finite, and cut below as outside
     inside = front & (xy[:, 0] >= 0) & (xy[:, 0] <= w - 1) & (xy[:, 1] >= 0) & (xy[:, 1] <= hgt - 1)
     runs = []
     for marking in np.unique(ids):

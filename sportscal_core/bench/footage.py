@@ -34,6 +34,7 @@ import numpy as np
 from ..calibrator_setup import CalibratorSetup, add_fallback_arguments
 from ..camera_fit import fit_camera
 from ..fields import available_sports, load_template
+from ..footage.cameras import plausible
 from ..footage.frames import frame_paths, is_video, read_frames
 from ..footage.manifest import MANIFEST, SPLITS, Source, load_manifest
 from ..footage.materialise import source_dir
@@ -213,12 +214,15 @@ def _run_source(src: BenchSource, cal, args: argparse.Namespace, split: str) -> 
 
 
 def _labels_position(cal, fr) -> str | None:
-    """The position of the calibrator's prior nearest the camera of a frame's labels."""
+    """The position of the calibrator's prior nearest the camera of a frame's labels (None
+    where they fix no plausible camera: :func:`~sportscal_core.footage.cameras.plausible`)."""
     if fr.truth is None:
         return None
     try:
         cam = fit_camera(fr.truth, (fr.image.shape[1], fr.image.shape[0]))
     except ValueError:
+        return None
+    if not plausible(cam):
         return None
     field = (cal.template.length, cal.template.width)
     return cal.prior.position_names[int(cal.prior.position_of(cam.center, field)[0])]

@@ -56,11 +56,16 @@ def labelled_cameras(source: Source, folder: Path, prior: VenuePrior,
             continue
         k = int(prior.position_of(cam.center, field_size)[0])
         cam = _held_twin(cam, prior.positions[k].center_mean, field_size)
-        fitted = LabelledCamera(path.name, cam, prior.position_names[k])
-        if cam.center[2] >= MIN_HEIGHT_M and fitted.focal_at_reference >= MIN_FOCAL_PX \
-                and -MAX_DOWN_DEG < np.degrees(cam.tilt) < 0:
-            out.append(fitted)
+        if plausible(cam):
+            out.append(LabelledCamera(path.name, cam, prior.position_names[k]))
     return out
+
+
+def plausible(cam: PTZCamera) -> bool:
+    """Whether a labels' fitted camera can be a broadcast camera (see :data:`MIN_HEIGHT_M`)."""
+    focal = cam.focal_length * REFERENCE_WIDTH_PX / cam.image_size[0]
+    return bool(cam.center[2] >= MIN_HEIGHT_M and focal >= MIN_FOCAL_PX
+                and -MAX_DOWN_DEG < np.degrees(cam.tilt) < 0)
 
 
 def _held_twin(cam: PTZCamera, mean: np.ndarray, field_size: tuple[float, float]
