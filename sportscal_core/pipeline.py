@@ -254,11 +254,12 @@ class Calibrator:
         return self.trust.judge(a)
 
     def estimate(self, a: Alignment, timing: dict, state: str,
-                 previous: PTZCamera | None = None) -> CameraEstimate:
+                 previous: PTZCamera | None = None, anchored: bool = False) -> CameraEstimate:
         """The CameraEstimate of an alignment; ``previous``: the last trusted pose of a
-        tracked stream (:meth:`TrustRules.judge_tracked`)."""
+        tracked stream, ``anchored``: whether one was trusted on full confidence a few frames
+        before (:meth:`TrustRules.judge_tracked`)."""
         ok, reason, conf = (self.judge(a) if previous is None
-                            else self.trust.judge_tracked(a, previous))
+                            else self.trust.judge_tracked(a, previous, anchored))
         return CameraEstimate(ok, reason, conf, a.homography, a.camera, a.precision, a.recall,
                               timing, state, self.position_name(a.camera),
                               estimate_covariance(a.covariance))

@@ -76,6 +76,9 @@ class TrackerConfig:
     if need be, so that results do not depend on timing (0: in the frame that starts it)."""
     same_camera_m: float = 5.0
     """A pose whose centre is within this distance of a fixed centre is that camera's."""
+    anchor_frames: int = 12
+    """A stream is anchored (:meth:`TrustRules.judge_tracked`) for this many frames after a
+    pose trusted on full confidence (0: never; tracked poses then need full confidence)."""
     hold_frames: int = 12
     """Refused frames in a row (a player across the lines, a graphics wipe) through which the
     last trusted pose is kept to track the next frame from (0: lost at once)."""
@@ -110,6 +113,7 @@ class Tracker:
             self.centers = load_centers(self.center_file)
         self._previous: PTZCamera | None = None
         self._misses = 0  # refused frames in a row since the last trusted one
+        self._since_confident: int | None = None  # frames since one trusted on full confidence
         self._track_index: int | None = None  # index of the tracked camera's fixed centre
         self._pending = CenterSamples(calibrator.template)  # the camera without one yet
         self._samples: dict[int, CenterSamples] = {}  # frames of each fixed centre
@@ -131,7 +135,7 @@ class Tracker:
 
     def reset(self) -> None:
         """Forget the previous pose (e.g. on a known cut); fixed centres are kept."""
-        self._previous = self._track_index = None
+        self._previous = self._track_index = self._since_confident = None
         self._pending = CenterSamples(self.calibrator.template)
         self._misses = 0
         self._stretch += 1
@@ -167,6 +171,8 @@ class Tracker:
         (:meth:`Calibrator.check_image`). Another aspect than the database's is tracked
         inside black bars (:mod:`letterbox`)."""
         self._frames += 1
+        if self._since_confident is not None:
+            self._since_confident += 1
         self._take_fit()
         box = self.calibrator.letterboxed(edges)
         if box is None:
@@ -190,8 +196,11 @@ class Tracker:
         if self._previous is not None:
             a = self._refine_from(levels, self._previous, self._track_center)
             t2 = time.perf_counter()
+            anchored = (self._since_confident is not None
+                        and self._since_confident <= self.config.anchor_frames)
             est = cal.estimate(a, {**timing, "track": 1e3 * (t2 - t1),
-                                   "total": 1e3 * (t2 - t0)}, TRACKING, self._previous)
+                                   "total": 1e3 * (t2 - t0)}, TRACKING, self._previous,
+                               anchored)
             if est.ok and image is not None:
                 est = cal.check_image(est, image, region)
             if est.ok:
@@ -249,6 +258,8 @@ class Tracker:
 
     def _accept(self, est: CameraEstimate, levels: DistancePyramid) -> CameraEstimate:
         self._previous, self._misses = est.camera, 0
+        if est.confidence >= self.calibrator.trust.confidence_threshold:
+            self._since_confident = 0
         if self.config.center_frames > 0 and est.confidence >= self.config.center_confidence:
             self._sample(levels, est.camera)
         return est

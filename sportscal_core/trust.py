@@ -18,7 +18,9 @@ below. The rules, in the order they are applied:
 
 In a stream, a tracked pose close to the last trusted one (:meth:`TrustRules.near`) may be
 trusted despite rules 1 and 4 (:meth:`TrustRules.judge_tracked`): the shot's earlier frames
-settle which lines these are, and small steps from a right pose do not jump a line.
+settle which lines these are, and small steps from a right pose do not jump a line. Such a
+pose also needs less confidence (``tracked_confidence_threshold``) while the stream is
+anchored: a pose trusted on full confidence a few frames before.
 """
 from __future__ import annotations
 
@@ -85,6 +87,12 @@ class TrustRules:
     near_tilt_deg: float = 2.0
     near_zoom: float = 0.15
     """|log(f / f_previous)| of a tracked pose near the last trusted one."""
+    tracked_confidence_threshold: float = 0.3
+    """Confidence enough for a tracked pose near the last trusted one in an anchored stream.
+    Clutter and missing markings lower the confidence of right poses far more than they move
+    a tracked one: on ``bench video --noise real`` (seed 5, 4 x 250 frames) 363 tracked poses
+    were refused for low confidence; of those near the last trusted pose, 118 reached 0.3,
+    114 of them right (IoU_part >= 0.95) and none below 0.94 (at 0.2: 147, lowest 0.82)."""
 
     @classmethod
     def for_prior(cls, prior: dict, **thresholds: float) -> "TrustRules":
@@ -115,15 +123,20 @@ class TrustRules:
                 and abs(np.degrees(camera.tilt - previous.tilt)) <= self.near_tilt_deg
                 and abs(np.log(camera.focal_length / previous.focal_length)) <= self.near_zoom)
 
-    def judge_tracked(self, a: Alignment, previous: PTZCamera | None
+    def judge_tracked(self, a: Alignment, previous: PTZCamera | None, anchored: bool = False
                       ) -> tuple[bool, str, float]:
-        """:meth:`judge` of a tracked alignment: one near the last trusted pose ``previous``
-        is trusted despite the structure and wrong-lines rules, when its roll and confidence
-        pass."""
+        """:meth:`judge` of a tracked alignment. One near the last trusted pose ``previous``
+        whose roll passes is trusted despite the structure and wrong-lines rules when its
+        confidence passes; and, in an ``anchored`` stream (a pose trusted on full confidence a
+        few frames before), on ``tracked_confidence_threshold`` when no other rule refuses
+        it."""
         ok, reason, conf = self.judge(a)
-        if (not ok and reason in (AMBIGUOUS, WRONG_LINES) and self.near(previous, a.camera)
-                and conf >= self.confidence_threshold
-                and abs(a.camera.horizon_roll) <= self.max_roll):
+        if ok or not self.near(previous, a.camera) or abs(a.camera.horizon_roll) > self.max_roll:
+            return ok, reason, conf
+        if reason in (AMBIGUOUS, WRONG_LINES) and conf >= self.confidence_threshold:
+            return True, "", conf
+        if (reason == LOW_CONFIDENCE and anchored and not a.contradicted
+                and conf >= self.tracked_confidence_threshold):
             return True, "", conf
         return ok, reason, conf
 

@@ -103,6 +103,50 @@ def test_a_tracked_pose_survives_clutter_that_refuses_a_single_frame(calibrator)
     assert iou_part(est.homography, cams[-1].homography, SIZE, RECT) > 0.97
 
 
+def cluttered(edges: np.ndarray, strokes: int, seed: int = 3) -> np.ndarray:
+    """Edges with ``strokes`` short random strokes (players, shadows) drawn over them."""
+    rng = np.random.default_rng(seed)
+    out = edges.copy()
+    for _ in range(strokes):
+        p = rng.uniform((0, 0), SIZE)
+        q = p + rng.normal(0, 25, 2)
+        cv2.line(out, tuple(int(v) for v in p), tuple(int(v) for v in q), 255, 4)
+    return out
+
+
+@pytest.mark.parametrize("anchor, trusted", [(12, True), (0, False)])
+def test_a_tracked_pose_is_trusted_on_less_confidence_in_an_anchored_shot(calibrator, anchor,
+                                                                          trusted):
+    """Clutter lowers a right pose's confidence below the single-frame threshold: refused on
+    its own, trusted when tracked a frame after a confident pose (anchor_frames 12), not
+    without the anchor."""
+    from sportscal_core.trust import LOW_CONFIDENCE
+    cams = [operator_camera(i) for i in range(5)]
+    edges = cluttered(edges_of(cams[-1]), 80)
+    single = calibrator.calibrate(edges)
+    assert not single.ok and single.reason == LOW_CONFIDENCE
+    tracker = Tracker(calibrator, TrackerConfig(anchor_frames=anchor))
+    for cam in cams[:-1]:
+        assert tracker.update(edges_of(cam)).ok
+    est = tracker.update(edges)
+    threshold = calibrator.trust.tracked_confidence_threshold
+    assert est.ok == trusted
+    if trusted:
+        assert est.state == TRACKING and threshold <= est.confidence < 0.5
+        assert iou_part(est.homography, cams[-1].homography, SIZE, RECT) > 0.97
+
+
+def test_low_confidence_trust_needs_a_confident_pose_within_the_anchor(calibrator):
+    """Cluttered frames in a row: trusted on low confidence for anchor_frames frames after
+    the last confident one, then refused."""
+    tracker = Tracker(calibrator, TrackerConfig(anchor_frames=3))
+    for i in range(3):
+        assert tracker.update(edges_of(operator_camera(i))).ok
+    oks = [tracker.update(cluttered(edges_of(operator_camera(i)), 80, seed=i)).ok
+           for i in range(3, 9)]
+    assert oks[:3] == [True] * 3 and not any(oks[3:])
+
+
 def test_cut_to_another_view_relocalises_in_the_same_frame(calibrator):
     tracker = Tracker(calibrator)
     for i in range(3):
