@@ -271,13 +271,13 @@ class Calibrator:
             return self.mount.name
         return self.prior.position_names[int(self.prior.position_of(camera.center)[0])]
 
-    def relocalise(self, edges: np.ndarray, levels: DistancePyramid
+    def relocalise(self, edges: np.ndarray, levels: DistancePyramid, quick: bool = False
                    ) -> tuple[Alignment, float]:
         """Retrieve candidates and refine them; while the answer is not trusted, refine the
         fallback's, then the line hypotheses (``config.line_hypotheses`` ``untrusted``;
         ``always``: they join the retrieved candidates of both searches), keeping the
-        better answer (trusted first, then confidence). Returns the alignment and the ms
-        spent proposing candidates.
+        better answer (trusted first, then confidence); ``quick``: this database's search
+        only. Returns the alignment and the ms spent proposing candidates.
 
         Refining the line hypotheses with the fallback's candidates in one search costs a
         third less on untrusted frames but picks worse (WorldCup edges with issue 15's
@@ -287,9 +287,9 @@ class Calibrator:
         lines, ms = self._line_candidates(levels) if mode == "always" else (None, 0.0)
         best, retrieve_ms = self._search(edges, levels, lines)
         retrieve_ms += ms
-        searches = [] if self.fallback is None else [
+        searches = [] if self.fallback is None or quick else [
             lambda: self.fallback._search(edges, levels, lines)]
-        if mode == "untrusted":
+        if mode == "untrusted" and not quick:
             searches.append(lambda: self._line_search(levels))
         for search in searches:
             if self.judge(best)[0]:

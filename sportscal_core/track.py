@@ -79,6 +79,12 @@ class TrackerConfig:
     anchor_frames: int = 12
     """A stream is anchored (:meth:`TrustRules.judge_tracked`) for this many frames after a
     pose trusted on full confidence (0: never; tracked poses then need full confidence)."""
+    full_search_every: int = 4
+    """Once relocalisation has failed on two frames in a row (a close-up, a replay, the
+    crowd), a frame searches the fallback database and the line hypotheses only every this
+    many frames, the main database every frame (1: every frame searches everything). A cut
+    back to the field is found by the main search alone on most first frames, and a stream
+    keeps up with its frame rate through shots without a field."""
     hold_frames: int = 12
     """Refused frames in a row (a player across the lines, a graphics wipe) through which the
     last trusted pose is kept to track the next frame from (0: lost at once)."""
@@ -113,6 +119,7 @@ class Tracker:
             self.centers = load_centers(self.center_file)
         self._previous: PTZCamera | None = None
         self._misses = 0  # refused frames in a row since the last trusted one
+        self._failed_searches = 0  # relocalisations in a row that found nothing trusted
         self._since_confident: int | None = None  # frames since one trusted on full confidence
         self._track_index: int | None = None  # index of the tracked camera's fixed centre
         self._pending = CenterSamples(calibrator.template)  # the camera without one yet
@@ -137,7 +144,7 @@ class Tracker:
         """Forget the previous pose (e.g. on a known cut); fixed centres are kept."""
         self._previous = self._track_index = self._since_confident = None
         self._pending = CenterSamples(self.calibrator.template)
-        self._misses = 0
+        self._misses = self._failed_searches = 0
         self._stretch += 1
 
     def _miss(self) -> None:
@@ -206,8 +213,10 @@ class Tracker:
             if est.ok:
                 return self._accept(est, levels)
             t1 = t2
-        a, retrieve_ms = cal.relocalise(edges, levels)
-        if cal.judge(a)[0]:  # (an untrusted frame publishes nothing: no time spent on it)
+        a, retrieve_ms = cal.relocalise(edges, levels, self._quick_search())
+        found = cal.judge(a)[0]
+        self._failed_searches = 0 if found else self._failed_searches + 1
+        if found:  # (an untrusted frame publishes nothing: no time spent on it)
             # found again, perhaps after a cut: from here on it may be another camera (a
             # refused frame keeps the held pose's camera, tracked again next frame)
             self._pending = CenterSamples(cal.template)
@@ -223,6 +232,13 @@ class Tracker:
             return self._accept(est, levels)
         self._miss()
         return replace(est, state=LOST)
+
+    def _quick_search(self) -> bool:
+        """Whether this relocalisation searches the main database only: after two failed
+        in a row, all but every ``full_search_every``-th frame."""
+        every = max(1, self.config.full_search_every)
+        failed = self._failed_searches - 2
+        return failed >= 0 and failed % every != every - 1
 
     def _identify(self, levels, a: Alignment) -> tuple[Alignment, int | None]:
         """Which camera a relocalised alignment (centre free) shows: a known one when the
