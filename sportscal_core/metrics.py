@@ -46,6 +46,8 @@ from pathlib import Path
 
 import numpy as np
 
+from .camera import NEAR_W
+
 __all__ = [
     "WORLDCUP_FIELD_RECT",
     "WORLDCUP_IMAGE_SIZE",
@@ -200,7 +202,7 @@ def _visible_mask_grid(Hn: np.ndarray, image_size: Sequence[int], xs: np.ndarray
     pw = S[2, 0] * X + (S[2, 1] * Y + S[2, 2])
     pu = S[0, 0] * X + (S[0, 1] * Y + S[0, 2])
     pv = S[1, 0] * X + (S[1, 1] * Y + S[1, 2])
-    return (pw > 0) & (pu >= 0) & (pu <= w * pw) & (pv >= 0) & (pv <= h * pw)
+    return (pw > NEAR_W * np.abs(S).max()) & (pu >= 0) & (pu <= w * pw) & (pv >= 0) & (pv <= h * pw)
 
 
 # --------------------------------------------------------------------------- IoU
