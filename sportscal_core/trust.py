@@ -19,7 +19,7 @@ below. The rules, in the order they are applied:
 In a stream, a tracked pose close to the last trusted one (:meth:`TrustRules.near`) may be
 trusted despite rules 1 and 4 (:meth:`TrustRules.judge_tracked`): the shot's earlier frames
 settle which lines these are, and small steps from a right pose do not jump a line. Such a
-pose also needs less confidence (``tracked_confidence_threshold``) while the stream is
+pose also needs less confidence (``tracked_confidence_ratio`` of the threshold) while the stream is
 anchored: a pose trusted on full confidence a few frames before.
 """
 from __future__ import annotations
@@ -87,9 +87,10 @@ class TrustRules:
     near_tilt_deg: float = 2.0
     near_zoom: float = 0.15
     """|log(f / f_previous)| of a tracked pose near the last trusted one."""
-    tracked_confidence_threshold: float = 0.3
-    """Confidence enough for a tracked pose near the last trusted one in an anchored stream.
-    Clutter and missing markings lower the confidence of right poses far more than they move
+    tracked_confidence_ratio: float = 0.6
+    """Share of ``confidence_threshold`` (0.3 at the default 0.5) enough for a tracked pose
+    near the last trusted one in an anchored stream, so a stricter threshold is stricter here
+    too. Clutter and missing markings lower the confidence of right poses far more than they move
     a tracked one: on ``bench video --noise real`` (seed 5, 4 x 250 frames) 363 tracked poses
     were refused for low confidence; of those near the last trusted pose, 118 reached 0.3,
     114 of them right (IoU_part >= 0.95) and none below 0.94 (at 0.2: 147, lowest 0.82)."""
@@ -128,8 +129,8 @@ class TrustRules:
         """:meth:`judge` of a tracked alignment. One near the last trusted pose ``previous``
         whose roll passes is trusted despite the structure and wrong-lines rules when its
         confidence passes; and, in an ``anchored`` stream (a pose trusted on full confidence a
-        few frames before), on ``tracked_confidence_threshold`` when no other rule refuses
-        it."""
+        few frames before), on :attr:`tracked_confidence_threshold` when no other rule
+        refuses it."""
         ok, reason, conf = self.judge(a)
         if ok or not self.near(previous, a.camera) or abs(a.camera.horizon_roll) > self.max_roll:
             return ok, reason, conf
@@ -139,6 +140,11 @@ class TrustRules:
                 and conf >= self.tracked_confidence_threshold):
             return True, "", conf
         return ok, reason, conf
+
+    @property
+    def tracked_confidence_threshold(self) -> float:
+        """Confidence enough for a tracked pose in an anchored stream (:meth:`judge_tracked`)."""
+        return self.tracked_confidence_ratio * self.confidence_threshold
 
     def picture_shows(self, support: float) -> bool:
         """Rule 5 for a pose whose picture support is ``support``."""

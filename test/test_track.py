@@ -290,3 +290,9 @@ def test_failed_relocalisations_search_the_fallback_only_every_few_frames(calibr
     est = tracker.update(edges_of(cam))
     assert est.ok and est.state == RELOCALISING
     assert iou_part(est.homography, cam.homography, SIZE, RECT) > 0.95
+
+
+def test_the_tracked_confidence_threshold_follows_the_configured_one():
+    from sportscal_core.trust import TrustRules
+    assert TrustRules().tracked_confidence_threshold == pytest.approx(0.3)
+    assert TrustRules(confidence_threshold=0.8).tracked_confidence_threshold == pytest.approx(0.48)
