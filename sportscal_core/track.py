@@ -80,11 +80,17 @@ class TrackerConfig:
     """A stream is anchored (:meth:`TrustRules.judge_tracked`) for this many frames after a
     pose trusted on full confidence (0: never; tracked poses then need full confidence)."""
     full_search_every: int = 4
-    """Once relocalisation has failed on two frames in a row (a close-up, a replay, the
-    crowd), a frame searches the fallback database and the line hypotheses only every this
-    many frames, the main database every frame (1: every frame searches everything). A cut
-    back to the field is found by the main search alone on most first frames, and a stream
-    keeps up with its frame rate through shots without a field."""
+    """Once relocalisation has failed on ``quick_after_failures`` frames in a row (a
+    close-up, a replay, the crowd), a frame searches the fallback database and the line
+    hypotheses only every this many frames, the main database every frame (1: every frame
+    searches everything). A cut back to the field is found by the main search alone on most
+    first frames, and a stream keeps up with its frame rate through shots without a field."""
+    quick_after_failures: int = 8
+    """Failed relocalisations in a row that start the back-off of ``full_search_every``.
+    Eight (0.3 s at 25 fps) rather than two: the first shot of the Bundesliga dev clip is
+    found by the fallback on its 9th frame; with two, the main search alone missed it until
+    the 26th (``bench footage`` of three dev clips, 200 frames each: 72.3 -> 73.0 %
+    trusted)."""
     hold_frames: int = 12
     """Refused frames in a row (a player across the lines, a graphics wipe) through which the
     last trusted pose is kept to track the next frame from (0: lost at once)."""
@@ -234,10 +240,11 @@ class Tracker:
         return replace(est, state=LOST)
 
     def _quick_search(self) -> bool:
-        """Whether this relocalisation searches the main database only: after two failed
-        in a row, all but every ``full_search_every``-th frame."""
+        """Whether this relocalisation searches the main database only: after
+        ``quick_after_failures`` failed in a row, all but every ``full_search_every``-th
+        frame."""
         every = max(1, self.config.full_search_every)
-        failed = self._failed_searches - 2
+        failed = self._failed_searches - self.config.quick_after_failures
         return failed >= 0 and failed % every != every - 1
 
     def _identify(self, levels, a: Alignment) -> tuple[Alignment, int | None]:

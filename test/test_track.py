@@ -265,20 +265,23 @@ def test_calibrate_sequence_of_rgb_frames_times_the_detector(calibrator, tmp_pat
         assert timing["total"] >= timing["detect"] + 0.9 * rest
 
 
-@pytest.mark.parametrize("every, full", [(4, [True, True, False, False, False, True, False]),
-                                         (1, [True] * 7)])
+@pytest.mark.parametrize("every, after, full", [
+    (4, 2, [True, True, False, False, False, True, False]),
+    (4, 3, [True, True, True, False, False, False, True]),
+    (1, 2, [True] * 7)])
 def test_failed_relocalisations_search_the_fallback_only_every_few_frames(calibrator, every,
-                                                                        full):
-    """Frames without the field (here: random strokes) fail relocalisation; after two in a
-    row the fallback database is searched only every ``full_search_every``-th frame, and a
-    field found again is relocalised on the first frame."""
+                                                                        after, full):
+    """Frames without the field (here: random strokes) fail relocalisation; after
+    ``quick_after_failures`` in a row the fallback database is searched only every
+    ``full_search_every``-th frame, and a field found again is relocalised on the first
+    frame."""
     import copy
     cal = copy.copy(calibrator)
     searched = []
     search = calibrator._search
     cal.fallback = copy.copy(calibrator)
     cal.fallback._search = lambda *args: (searched.append(True), search(*args))[1]
-    tracker = Tracker(cal, TrackerConfig(full_search_every=every))
+    tracker = Tracker(cal, TrackerConfig(full_search_every=every, quick_after_failures=after))
     blank = np.zeros((720, 1280), np.uint8)
     used = []
     for i in range(7):
