@@ -29,11 +29,14 @@ positions:
       Main camera of smaller stadiums, close to the touchline. Eagle fits (45 stills):
       centre mean (53.0, -17.9, 12.1) m, std (2.7, 3.0, 2.4), y -26.6..-9.9, z 8.5..19.4;
       pan -44.4..43.6 deg, tilt -15.5..-7.5, f 2523..4029 px at 1280 wide. Std and ranges
-      widened a little.
+      widened a little. Tilt down to -26 deg and the centre's y and z spread widened for
+      the steeper main cameras of stadiums with the stand close to the pitch: the Japan
+      qualifier clip (dev) fits at (54, -25, 16.5) m, tilt -18.9..-23.9 deg, f 1255..1943 px
+      (its tracked poses), outside every position's tilt range before.
     center_mean_m: [53.0, -17.9, 12.1]
-    center_std_m: [3.0, 4.0, 2.5]
+    center_std_m: [3.0, 5.0, 3.0]
     pan_deg: [-50.0, 50.0]
-    tilt_deg: [-18.0, -6.0]
+    tilt_deg: [-26.0, -6.0]
     view_region_m: [-14.0, 11.0, 145.0, 77.0]
   - name: sixteen_left
     share: 0.1
