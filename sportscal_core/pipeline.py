@@ -12,6 +12,7 @@ edge (precision) and of observed edge pixels on the model (recall).
 """
 from __future__ import annotations
 
+import copy
 import time
 from dataclasses import dataclass, field, replace
 
@@ -26,7 +27,7 @@ from .features import EdgeFeature
 from .fields import FieldTemplate
 from .image_support import frame_support
 from .letterbox import ASPECT_TOLERANCE, Letterbox
-from .mount import Mount
+from .mount import DEFAULT_TOLERANCE_M, Mount
 from .prior import VenuePrior
 from .refine import (RELOCALISE_TIGHT_PX, Alignment, DistancePyramid, RefineConfig, observe,
                      refine)
@@ -172,6 +173,19 @@ class Calibrator:
             self.mount.position(self.prior)
         self.lines: CandidateSource | None = None if config.line_hypotheses == "never" else \
             LineHypothesisSource(self.template, lines_from, config.refine)
+
+    def at_center(self, center: np.ndarray, tolerance_m: float = DEFAULT_TOLERANCE_M,
+                  name: str = "fitted") -> "Calibrator":
+        """This calibrator (its fallback too) searching as if a mount stood at ``center``
+        (m, field frame) within ``tolerance_m``: a tracked camera's fitted centre, searched
+        again when a cut comes back to that camera. Shares the databases and the detector."""
+        c = copy.copy(self)
+        c.mount = Mount(center, tolerance_m, name)
+        c.refine_config = replace(self.config.refine, free_center=False)
+        c.config = self.config  # the candidate sources for the mount
+        if self.fallback is not None:
+            c.fallback = self.fallback.at_center(center, tolerance_m, name)
+        return c
 
     def warm_up(self) -> None:
         """Calibrate one frame rendered from the database's first pose: compiles the

@@ -91,6 +91,10 @@ class TrackerConfig:
     found by the fallback on its 9th frame; with two, the main search alone missed it until
     the 26th (``bench footage`` of three dev clips, 200 frames each: 72.3 -> 73.0 %
     trusted)."""
+    search_known_center: bool = True
+    """A relocalisation that finds nothing trusted searches again at the fixed centre of the
+    camera tracked last, as a mount (:meth:`Calibrator.at_center`): a cut back to a steep
+    main camera whose view the free search misses (not in the back-off's quick frames)."""
     hold_frames: int = 12
     """Refused frames in a row (a player across the lines, a graphics wipe) through which the
     last trusted pose is kept to track the next frame from (0: lost at once)."""
@@ -128,6 +132,8 @@ class Tracker:
         self._failed_searches = 0  # relocalisations in a row that found nothing trusted
         self._since_confident: int | None = None  # frames since one trusted on full confidence
         self._track_index: int | None = None  # index of the tracked camera's fixed centre
+        self._last_index: int | None = None  # fixed centre of the camera trusted last
+        self._at_known: dict[int, tuple[np.ndarray, Calibrator]] = {}  # searches at centres
         self._pending = CenterSamples(calibrator.template)  # the camera without one yet
         self._samples: dict[int, CenterSamples] = {}  # frames of each fixed centre
         self._fit: _CenterFitJob | None = None
@@ -219,8 +225,12 @@ class Tracker:
             if est.ok:
                 return self._accept(est, levels)
             t1 = t2
-        a, retrieve_ms = cal.relocalise(edges, levels, self._quick_search())
+        quick = self._quick_search()
+        a, retrieve_ms = cal.relocalise(edges, levels, quick)
         found = cal.judge(a)[0]
+        if not found and not quick:
+            a, found, ms = self._search_known_center(edges, levels, a)
+            retrieve_ms += ms
         self._failed_searches = 0 if found else self._failed_searches + 1
         if found:  # (an untrusted frame publishes nothing: no time spent on it)
             # found again, perhaps after a cut: from here on it may be another camera (a
@@ -238,6 +248,21 @@ class Tracker:
             return self._accept(est, levels)
         self._miss()
         return replace(est, state=LOST)
+
+    def _search_known_center(self, edges: np.ndarray, levels: DistancePyramid, best: Alignment
+                             ) -> tuple[Alignment, bool, float]:
+        """``best`` (not trusted) or the relocalisation at the fixed centre of the camera
+        trusted last, if that one is trusted: (alignment, trusted, ms proposing candidates)."""
+        index = self._last_index
+        cal = self.calibrator
+        if not self.config.search_known_center or index is None or cal.mount is not None:
+            return best, False, 0.0
+        center = self.centers[index]
+        known = self._at_known.get(index)
+        if known is None or not np.array_equal(known[0], center):
+            known = self._at_known[index] = (center.copy(), cal.at_center(center))
+        a, ms = known[1].relocalise(edges, levels)
+        return (a, True, ms) if cal.judge(a)[0] else (best, False, ms)
 
     def _quick_search(self) -> bool:
         """Whether this relocalisation searches the main database only: after
@@ -281,6 +306,8 @@ class Tracker:
 
     def _accept(self, est: CameraEstimate, levels: DistancePyramid) -> CameraEstimate:
         self._previous, self._misses = est.camera, 0
+        if self._track_index is not None:
+            self._last_index = self._track_index
         if est.confidence >= self.calibrator.trust.confidence_threshold:
             self._since_confident = 0
         if self.config.center_frames > 0 and est.confidence >= self.config.center_confidence:

@@ -299,3 +299,34 @@ def test_the_tracked_confidence_threshold_follows_the_configured_one():
     from sportscal_core.trust import TrustRules
     assert TrustRules().tracked_confidence_threshold == pytest.approx(0.3)
     assert TrustRules(confidence_threshold=0.8).tracked_confidence_threshold == pytest.approx(0.48)
+
+
+class _LooksElsewhere:
+    """A candidate source proposing only one camera, far from every test view."""
+
+    def propose(self, levels):
+        from sportscal_core.camera import CameraBatch
+        return CameraBatch.from_array(np.array([[3000.0, 1.0, -0.14, 0.0, 20.0, -30.0, 12.0]]),
+                                      SIZE)
+
+
+@pytest.mark.parametrize("search", [True, False])
+def test_a_cut_back_to_a_known_camera_is_searched_at_its_centre(calibrator, search):
+    """After a cut, a frame the free search misses (its candidates look elsewhere) is found
+    by the search at the fixed centre of the camera trusted last."""
+    import copy
+    from dataclasses import replace
+    cal = copy.copy(calibrator)
+    cal.config = replace(cal.config, line_hypotheses="never")
+    tracker = Tracker(cal, TrackerConfig(search_known_center=search), center=CENTER)
+    for i in range(3):
+        assert tracker.update(edges_of(operator_camera(i))).ok
+    tracker.reset()
+    cal.retrieval = _LooksElsewhere()
+    cam = operator_camera(60)
+    est = tracker.update(edges_of(cam))
+    assert est.ok == search
+    if search:
+        assert est.state == RELOCALISING
+        assert iou_part(est.homography, cam.homography, SIZE, RECT) > 0.95
+        assert np.linalg.norm(est.camera.center - CENTER) < 1.0
