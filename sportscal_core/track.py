@@ -85,12 +85,11 @@ class TrackerConfig:
     hypotheses only every this many frames, the main database every frame (1: every frame
     searches everything). A cut back to the field is found by the main search alone on most
     first frames, and a stream keeps up with its frame rate through shots without a field."""
-    quick_after_failures: int = 8
+    quick_after_failures: int = 2
     """Failed relocalisations in a row that start the back-off of ``full_search_every``.
-    Eight (0.3 s at 25 fps) rather than two: the first shot of the Bundesliga dev clip is
-    found by the fallback on its 9th frame; with two, the main search alone missed it until
-    the 26th (``bench footage`` of three dev clips, 200 frames each: 72.3 -> 73.0 %
-    trusted)."""
+    Two: with the search at a known centre (``search_known_center``) eight gain nothing
+    and cost time (``bench footage`` of the whole Japan qualifier and Bundesliga dev clips:
+    trusted 65.4 against 61.6 % and 95.9 % both, calibrate p95 69 against 121 ms)."""
     search_known_center: bool = True
     """A relocalisation that finds nothing trusted searches again at the fixed centre of the
     camera tracked last, as a mount (:meth:`Calibrator.at_center`): a cut back to a steep
