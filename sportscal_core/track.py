@@ -85,8 +85,9 @@ class TrackerConfig:
     hypotheses only every this many frames, the main database every frame (1: every frame
     searches everything). A cut back to the field is found by the main search alone on most
     first frames, and a stream keeps up with its frame rate through shots without a field.
-    Eight rather than four: the Japan qualifier dev bag through both nodes 94.0 -> 98.2 /
-    97.6 % of frames processed (two runs), image -> pose p95 48 -> 46 / 55 ms; ``bench
+    Eight rather than four (measured with the known-centre search on the main database
+    only): the Japan qualifier dev bag through both nodes 94.0 -> 98.2 / 97.6 % of frames
+    processed (two runs), image -> pose p95 48 -> 46 / 55 ms; ``bench
     footage`` of three dev clips 728 -> 725 trusted frames of 1006; ``bench video --seed 0
     --noise real`` the same (trusted 80.7 %, cuts 5 of 12)."""
     quick_after_failures: int = 2
@@ -95,12 +96,13 @@ class TrackerConfig:
     and cost time (``bench footage`` of the whole Japan qualifier and Bundesliga dev clips:
     trusted 65.4 against 61.6 % and 95.9 % both, calibrate p95 69 against 121 ms)."""
     search_known_center: bool = True
-    """A relocalisation that finds nothing trusted searches the main database again at the
-    fixed centre of the camera tracked last, as a mount (:meth:`Calibrator.at_center`): a
-    cut back to a steep main camera whose view the free search misses (not in the
-    back-off's quick frames). The main database alone there finds as much as with the
-    fallback and the line hypotheses (Japan qualifier dev clip: 65.4 % trusted both), at a
-    lower cost (calibrate p95 52 against 69 ms)."""
+    """A relocalisation that finds nothing trusted searches again at the fixed centre of the
+    camera tracked last, as a mount (:meth:`Calibrator.at_center`), with the fallback and
+    the line hypotheses: a cut back to a steep main camera whose view the free search misses
+    (not in the back-off's quick frames). The main database alone there is cheaper
+    (calibrate p95 52 against 69 ms on the Japan qualifier dev clip, the same trusted
+    frames) but lost a held-out 16 m camera clip for long stretches (98.0 -> 57.4 %
+    trusted): its fallback at the centre is what finds that camera again."""
     hold_frames: int = 12
     """Refused frames in a row (a player across the lines, a graphics wipe) through which the
     last trusted pose is kept to track the next frame from (0: lost at once)."""
@@ -257,9 +259,8 @@ class Tracker:
 
     def _search_known_center(self, edges: np.ndarray, levels: DistancePyramid, best: Alignment
                              ) -> tuple[Alignment, bool, float]:
-        """``best`` (not trusted) or the main database's relocalisation at the fixed centre
-        of the camera trusted last, if that one is trusted: (alignment, trusted, ms proposing
-        candidates)."""
+        """``best`` (not trusted) or the relocalisation at the fixed centre of the camera
+        trusted last, if that one is trusted: (alignment, trusted, ms proposing candidates)."""
         index = self._last_index
         cal = self.calibrator
         if not self.config.search_known_center or index is None or cal.mount is not None:
@@ -268,7 +269,7 @@ class Tracker:
         known = self._at_known.get(index)
         if known is None or not np.array_equal(known[0], center):
             known = self._at_known[index] = (center.copy(), cal.at_center(center))
-        a, ms = known[1].relocalise(edges, levels, quick=True)
+        a, ms = known[1].relocalise(edges, levels)
         return (a, True, ms) if cal.judge(a)[0] else (best, False, ms)
 
     def _quick_search(self) -> bool:
