@@ -79,17 +79,15 @@ class TrackerConfig:
     anchor_frames: int = 12
     """A stream is anchored (:meth:`TrustRules.judge_tracked`) for this many frames after a
     pose trusted on full confidence (0: never; tracked poses then need full confidence)."""
-    full_search_every: int = 8
+    full_search_every: int = 4
     """Once relocalisation has failed on ``quick_after_failures`` frames in a row (a
     close-up, a replay, the crowd), a frame searches the fallback database and the line
     hypotheses only every this many frames, the main database every frame (1: every frame
     searches everything). A cut back to the field is found by the main search alone on most
     first frames, and a stream keeps up with its frame rate through shots without a field.
-    Eight rather than four (measured with the known-centre search on the main database
-    only): the Japan qualifier dev bag through both nodes 94.0 -> 98.2 / 97.6 % of frames
-    processed (two runs), image -> pose p95 48 -> 46 / 55 ms; ``bench
-    footage`` of three dev clips 728 -> 725 trusted frames of 1006; ``bench video --seed 0
-    --noise real`` the same (trusted 80.7 %, cuts 5 of 12)."""
+    Eight processes a few more frames through the nodes (Japan qualifier dev bag: 94.0 ->
+    98.2 / 97.6 % with the known-centre search on the main database only) but trusted a
+    held-out 16 m camera clip less (98.0 -> 93.8 %), so it stays four."""
     quick_after_failures: int = 2
     """Failed relocalisations in a row that start the back-off of ``full_search_every``.
     Two: with the search at a known centre (``search_known_center``) eight gain nothing
