@@ -12,7 +12,6 @@ edge (precision) and of observed edge pixels on the model (recall).
 """
 from __future__ import annotations
 
-import copy
 import time
 from dataclasses import dataclass, field, replace
 
@@ -179,13 +178,10 @@ class Calibrator:
         """This calibrator (its fallback too) searching as if a mount stood at ``center``
         (m, field frame) within ``tolerance_m``: a tracked camera's fitted centre, searched
         again when a cut comes back to that camera. Shares the databases and the detector."""
-        c = copy.copy(self)
-        c.mount = Mount(center, tolerance_m, name)
-        c.refine_config = replace(self.config.refine, free_center=False)
-        c.config = self.config  # the candidate sources for the mount
-        if self.fallback is not None:
-            c.fallback = self.fallback.at_center(center, tolerance_m, name)
-        return c
+        fallback = None if self.fallback is None else \
+            self.fallback.at_center(center, tolerance_m, name)
+        return Calibrator(self.database, self.feature, self.template, self.config,
+                          self.detector, fallback, Mount(center, tolerance_m, name))
 
     def warm_up(self) -> None:
         """Calibrate one frame rendered from the database's first pose: compiles the

@@ -85,9 +85,9 @@ class TrackerConfig:
     hypotheses only every this many frames, the main database every frame (1: every frame
     searches everything). A cut back to the field is found by the main search alone on most
     first frames, and a stream keeps up with its frame rate through shots without a field.
-    Eight processes a few more frames through the nodes (Japan qualifier dev bag: 94.0 ->
-    98.2 / 97.6 % with the known-centre search on the main database only) but trusted a
-    held-out 16 m camera clip less (98.0 -> 93.8 %), so it stays four."""
+    Eight was tried (2026-12-22, with a cheaper known-centre search since reverted): more
+    frames processed through the nodes (Japan qualifier dev bag 94.0 -> 98.2 / 97.6 %), but
+    a held-out 16 m camera clip trusted less (98.0 -> 93.8 %), so it stays four."""
     quick_after_failures: int = 2
     """Failed relocalisations in a row that start the back-off of ``full_search_every``.
     Two: with the search at a known centre (``search_known_center``) eight gain nothing
@@ -139,7 +139,7 @@ class Tracker:
         self._since_confident: int | None = None  # frames since one trusted on full confidence
         self._track_index: int | None = None  # index of the tracked camera's fixed centre
         self._last_index: int | None = None  # fixed centre of the camera trusted last
-        self._at_known: dict[int, tuple[np.ndarray, Calibrator]] = {}  # searches at centres
+        self._at_known: tuple[np.ndarray, Calibrator] | None = None  # (centre, its search)
         self._pending = CenterSamples(calibrator.template)  # the camera without one yet
         self._samples: dict[int, CenterSamples] = {}  # frames of each fixed centre
         self._fit: _CenterFitJob | None = None
@@ -264,10 +264,9 @@ class Tracker:
         if not self.config.search_known_center or index is None or cal.mount is not None:
             return best, False, 0.0
         center = self.centers[index]
-        known = self._at_known.get(index)
-        if known is None or not np.array_equal(known[0], center):
-            known = self._at_known[index] = (center.copy(), cal.at_center(center))
-        a, ms = known[1].relocalise(edges, levels)
+        if self._at_known is None or not np.array_equal(self._at_known[0], center):
+            self._at_known = (center.copy(), cal.at_center(center))
+        a, ms = self._at_known[1].relocalise(edges, levels)
         return (a, True, ms) if cal.judge(a)[0] else (best, False, ms)
 
     def _quick_search(self) -> bool:

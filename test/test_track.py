@@ -310,10 +310,9 @@ class _LooksElsewhere:
                                       SIZE)
 
 
-@pytest.mark.parametrize("search", [True, False])
-def test_a_cut_back_to_a_known_camera_is_searched_at_its_centre(calibrator, search):
-    """After a cut, a frame the free search misses (its candidates look elsewhere) is found
-    by the search at the fixed centre of the camera trusted last."""
+def _cut_back_to_a_known_camera(calibrator, search: bool):
+    """(estimate, camera) of a frame after a cut whose free candidates all look elsewhere,
+    in a stream that tracked a camera at the fixed centre ``CENTER`` before the cut."""
     import copy
     from dataclasses import replace
     cal = copy.copy(calibrator)
@@ -324,9 +323,18 @@ def test_a_cut_back_to_a_known_camera_is_searched_at_its_centre(calibrator, sear
     tracker.reset()
     cal.retrieval = _LooksElsewhere()
     cam = operator_camera(60)
-    est = tracker.update(edges_of(cam))
-    assert est.ok == search
-    if search:
-        assert est.state == RELOCALISING
-        assert iou_part(est.homography, cam.homography, SIZE, RECT) > 0.95
-        assert np.linalg.norm(est.camera.center - CENTER) < 1.0
+    return tracker.update(edges_of(cam)), cam
+
+
+def test_a_cut_back_to_a_known_camera_is_searched_at_its_centre(calibrator):
+    """After a cut, a frame the free search misses is found by the search at the fixed
+    centre of the camera trusted last."""
+    est, cam = _cut_back_to_a_known_camera(calibrator, search=True)
+    assert est.ok and est.state == RELOCALISING
+    assert iou_part(est.homography, cam.homography, SIZE, RECT) > 0.95
+    assert np.linalg.norm(est.camera.center - CENTER) < 1.0
+
+
+def test_without_the_known_centre_search_that_frame_is_lost(calibrator):
+    est, _ = _cut_back_to_a_known_camera(calibrator, search=False)
+    assert not est.ok and est.state == LOST
