@@ -44,6 +44,11 @@
     fallback_database: ""
     # Frames below this alignment confidence (0..1) publish no pose.
     confidence_threshold: 0.5
+    # Edge images that wait while an earlier one is calibrated (1..50; 1: only the newest).
+    input_queue_depth: 4
+    # An edge image that waited longer than this (ms) is calibrated in a hurry: in a lost
+    # stretch, the main database only (0: never).
+    hurry_wait_ms: 20.0
     # Database neighbours refined per frame when relocalising (1..256).
     top_k: 16
     # Refine each frame from the previous one (frame-to-frame tracking), retrieving only when

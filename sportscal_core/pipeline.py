@@ -64,6 +64,9 @@ class CalibratorConfig:
 
 
 LINE_HYPOTHESES = ("never", "untrusted", "always")
+DATABASE, FALLBACK, LINES = "database", "fallback", "lines"
+SEARCHES = (DATABASE, FALLBACK, LINES)
+"""The candidate searches of :meth:`Calibrator.relocalise`, in the order it runs them."""
 
 
 @dataclass(frozen=True)
@@ -281,33 +284,44 @@ class Calibrator:
             return self.mount.name
         return self.prior.position_names[int(self.prior.position_of(camera.center)[0])]
 
-    def relocalise(self, edges: np.ndarray, levels: DistancePyramid, quick: bool = False
-                   ) -> tuple[Alignment, float]:
-        """Retrieve candidates and refine them; while the answer is not trusted, refine the
-        fallback's, then the line hypotheses (``config.line_hypotheses`` ``untrusted``;
-        ``always``: they join the retrieved candidates of both searches), keeping the
-        better answer (trusted first, then confidence); ``quick``: this database's search
-        only. Returns the alignment and the ms spent proposing candidates.
+    def searches(self) -> tuple[str, ...]:
+        """The candidate searches :meth:`relocalise` can run here, in its order: ``database``
+        (this one's), ``fallback`` (with a fallback) and ``lines`` (line hypotheses refined
+        on their own: ``config.line_hypotheses`` ``untrusted``)."""
+        return ((DATABASE,) + ((FALLBACK,) if self.fallback is not None else ())
+                + ((LINES,) if self.config.line_hypotheses == "untrusted" else ()))
+
+    def relocalise(self, edges: np.ndarray, levels: DistancePyramid,
+                   searches: tuple[str, ...] | None = None) -> tuple[Alignment | None, float]:
+        """Retrieve candidates and refine them: the ``searches`` (default: all of
+        :meth:`searches`) in that order while the answer is not trusted, keeping the better
+        answer (trusted first, then confidence). ``lines`` refines the line hypotheses on
+        their own; with ``config.line_hypotheses`` ``always`` they join the candidates of
+        ``database`` and ``fallback`` instead. Returns the alignment (None if no search ran)
+        and the ms spent proposing candidates.
 
         Refining the line hypotheses with the fallback's candidates in one search costs a
         third less on untrusted frames but picks worse (WorldCup edges with issue 15's
         corruption: IoU_part 79.8 against 82.5): the refinement ranks by cost, this by
         confidence."""
-        mode = self.config.line_hypotheses
-        lines, ms = self._line_candidates(levels) if mode == "always" else (None, 0.0)
-        best, retrieve_ms = self._search(edges, levels, lines)
-        retrieve_ms += ms
-        searches = [] if self.fallback is None or quick else [
-            lambda: self.fallback._search(edges, levels, lines)]
-        if mode == "untrusted" and not quick:
-            searches.append(lambda: self._line_search(levels))
-        for search in searches:
-            if self.judge(best)[0]:
+        wanted = self.searches() if searches is None else searches
+        unknown = set(wanted) - set(SEARCHES)
+        if unknown:
+            raise ValueError(f"unknown searches {sorted(unknown)}: choose from {SEARCHES}")
+        lines, retrieve_ms = (self._line_candidates(levels)
+                              if self.config.line_hypotheses == "always"
+                              and {DATABASE, FALLBACK} & set(wanted) else (None, 0.0))
+        run = {DATABASE: lambda: self._search(edges, levels, lines),
+               FALLBACK: lambda: self.fallback._search(edges, levels, lines),
+               LINES: lambda: self._line_search(levels)}
+        best = None
+        for name in (n for n in self.searches() if n in wanted):
+            if best is not None and self.judge(best)[0]:
                 break
-            other, ms = search()
+            other, ms = run[name]()
             retrieve_ms += ms
-            if other is not None and (self.judge(other)[0], confidence(other)
-                                      ) > (False, confidence(best)):
+            if other is not None and (best is None or (self.judge(other)[0], confidence(other)
+                                                       ) > (False, confidence(best))):
                 best = other
         return best, retrieve_ms
 

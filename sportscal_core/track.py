@@ -38,7 +38,7 @@ import numpy as np
 from .camera import PTZCamera
 from .camera_fit import fit_camera
 from .center_fit import CenterSamples
-from .pipeline import Calibrator, CameraEstimate
+from .pipeline import DATABASE, LINES, Calibrator, CameraEstimate
 from .refine import Alignment, DistancePyramid, RefineConfig, observe, refine
 
 TRACKING = "tracking"
@@ -79,28 +79,14 @@ class TrackerConfig:
     anchor_frames: int = 12
     """A stream is anchored (:meth:`TrustRules.judge_tracked`) for this many frames after a
     pose trusted on full confidence (0: never; tracked poses then need full confidence)."""
-    full_search_every: int = 4
-    """Once relocalisation has failed on ``quick_after_failures`` frames in a row (a
-    close-up, a replay, the crowd), a frame searches the fallback database and the line
-    hypotheses only every this many frames, the main database every frame (1: every frame
-    searches everything). A cut back to the field is found by the main search alone on most
-    first frames, and a stream keeps up with its frame rate through shots without a field.
-    Eight was tried (2026-12-22, with a cheaper known-centre search since reverted): more
-    frames processed through the nodes (Japan qualifier dev bag 94.0 -> 98.2 / 97.6 %), but
-    a held-out 16 m camera clip trusted less (98.0 -> 93.8 %), so it stays four."""
-    quick_after_failures: int = 2
-    """Failed relocalisations in a row that start the back-off of ``full_search_every``.
-    Two: with the search at a known centre (``search_known_center``) eight gain nothing
-    and cost time (``bench footage`` of the whole Japan qualifier and Bundesliga dev clips:
-    trusted 65.4 against 61.6 % and 95.9 % both, calibrate p95 69 against 121 ms)."""
     search_known_center: bool = True
-    """A relocalisation that finds nothing trusted searches again at the fixed centre of the
-    camera tracked last, as a mount (:meth:`Calibrator.at_center`), with the fallback and
-    the line hypotheses: a cut back to a steep main camera whose view the free search misses
-    (not in the back-off's quick frames). The main database alone there is cheaper
-    (calibrate p95 52 against 69 ms on the Japan qualifier dev clip, the same trusted
-    frames) but lost a held-out 16 m camera clip for long stretches (98.0 -> 57.4 %
-    trusted): its fallback at the centre is what finds that camera again."""
+    """After a full relocalisation found nothing trusted, search at the fixed centre of the
+    camera trusted last as well, as a mount (:meth:`Calibrator.at_center`), with the
+    fallback and the line hypotheses (:meth:`Tracker.searches`): a cut back to a steep main
+    camera whose view the free search misses (Japan qualifier dev clip, ``bench footage``:
+    48.7 -> 65.4 % trusted). The main database alone there lost a held-out 16 m camera clip
+    for long stretches (98.0 -> 57.4 % trusted, 2026-12-22): its fallback at the centre is
+    what finds that camera again."""
     hold_frames: int = 12
     """Refused frames in a row (a player across the lines, a graphics wipe) through which the
     last trusted pose is kept to track the next frame from (0: lost at once)."""
@@ -136,6 +122,7 @@ class Tracker:
         self._previous: PTZCamera | None = None
         self._misses = 0  # refused frames in a row since the last trusted one
         self._failed_searches = 0  # relocalisations in a row that found nothing trusted
+        self._turns = 0  # turns of the lost-stretch searches taken since (:meth:`_searches`)
         self._since_confident: int | None = None  # frames since one trusted on full confidence
         self._track_index: int | None = None  # index of the tracked camera's fixed centre
         self._last_index: int | None = None  # fixed centre of the camera trusted last
@@ -162,7 +149,7 @@ class Tracker:
         """Forget the previous pose (e.g. on a known cut); fixed centres are kept."""
         self._previous = self._track_index = self._since_confident = None
         self._pending = CenterSamples(self.calibrator.template)
-        self._misses = self._failed_searches = 0
+        self._misses = self._failed_searches = self._turns = 0
         self._stretch += 1
 
     def _miss(self) -> None:
@@ -190,22 +177,24 @@ class Tracker:
         within = self.config.same_camera_m if within_m is None else within_m
         return int(d.argmin()) if d.min() < within else None
 
-    def update(self, edges: np.ndarray, image: np.ndarray | None = None) -> CameraEstimate:
+    def update(self, edges: np.ndarray, image: np.ndarray | None = None,
+               hurry: bool = False) -> CameraEstimate:
         """Calibrate the next edge image of the stream; with the frame itself (``image``, BGR
         or mono at the edges' size) a trusted pose is also checked against the picture
         (:meth:`Calibrator.check_image`). Another aspect than the database's is tracked
-        inside black bars (:mod:`letterbox`)."""
+        inside black bars (:mod:`letterbox`). ``hurry``: the caller is behind (later frames
+        wait): a frame of a lost stretch searches the main database only (:meth:`_searches`)."""
         self._frames += 1
         if self._since_confident is not None:
             self._since_confident += 1
         self._take_fit()
         box = self.calibrator.letterboxed(edges)
         if box is None:
-            return self._update(edges, image)
+            return self._update(edges, image, hurry)
         padded = None if image is None else box.pad(image)
-        return box.unpad(self._update(box.pad(edges), padded, box.region))
+        return box.unpad(self._update(box.pad(edges), padded, hurry, box.region))
 
-    def _update(self, edges: np.ndarray, image: np.ndarray | None,
+    def _update(self, edges: np.ndarray, image: np.ndarray | None, hurry: bool,
                 region: tuple[int, int, int, int] | None = None) -> CameraEstimate:
         cal = self.calibrator
         t0 = time.perf_counter()
@@ -231,11 +220,11 @@ class Tracker:
             if est.ok:
                 return self._accept(est, levels)
             t1 = t2
-        quick = self._quick_search()
-        a, retrieve_ms = cal.relocalise(edges, levels, quick)
+        free, at_center = self._searches(hurry)
+        a, retrieve_ms = cal.relocalise(edges, levels, free)
         found = cal.judge(a)[0]
-        if not found and not quick:
-            a, found, ms = self._search_known_center(edges, levels, a)
+        if not found and at_center:
+            a, found, ms = self._search_known_center(edges, levels, a, at_center)
             retrieve_ms += ms
         self._failed_searches = 0 if found else self._failed_searches + 1
         if found:  # (an untrusted frame publishes nothing: no time spent on it)
@@ -243,6 +232,7 @@ class Tracker:
             # refused frame keeps the held pose's camera, tracked again next frame)
             self._pending = CenterSamples(cal.template)
             self._stretch += 1
+            self._turns = 0
             a, self._track_index = self._identify(levels, a)
         t2 = time.perf_counter()
         timing.update(retrieve=retrieve_ms, refine=1e3 * (t2 - t1) - retrieve_ms,
@@ -255,27 +245,48 @@ class Tracker:
         self._miss()
         return replace(est, state=LOST)
 
-    def _search_known_center(self, edges: np.ndarray, levels: DistancePyramid, best: Alignment
-                             ) -> tuple[Alignment, bool, float]:
-        """``best`` (not trusted) or the relocalisation at the fixed centre of the camera
-        trusted last, if that one is trusted: (alignment, trusted, ms proposing candidates)."""
-        index = self._last_index
+    def _searches(self, hurry: bool) -> tuple[tuple[str, ...], tuple[str, ...]]:
+        """The searches (:data:`~sportscal_core.pipeline.SEARCHES`) of this frame's
+        relocalisation: (free ones, ones at the known centre).
+
+        The first frame after a trusted one searches freely with all of them. While that
+        finds nothing (a close-up, the crowd, a replay, a view the free search misses), each
+        frame searches the main database and one more search in turn: the known centre's
+        database and fallback, its line hypotheses, the free fallback, the free line
+        hypotheses (those there are; the known centre: ``search_known_center``, a camera
+        trusted last with a fixed centre, and no mount). So no frame runs more than three
+        searches (the full search with the known centre's took 100-150 ms on the Japan
+        qualifier dev clip, a frame of the turns at most 65 ms), and ``hurry`` (frames
+        waiting) skips the turn: the main database only, the next frame takes the turn."""
         cal = self.calibrator
-        if not self.config.search_known_center or index is None or cal.mount is not None:
-            return best, False, 0.0
-        center = self.centers[index]
+        own = cal.searches()
+        if not self._failed_searches:
+            return tuple(n for n in own if n != LINES), ()
+        if hurry:
+            return (DATABASE,), ()
+        turns = [((DATABASE, LINES), ())] if LINES in own else []
+        if self.config.search_known_center and self._last_index is not None \
+                and cal.mount is None:
+            turns.append(((DATABASE,), tuple(n for n in own if n != LINES)))
+            if LINES in own:
+                turns.append(((DATABASE,), (LINES,)))
+        turns += [((DATABASE, name), ()) for name in own if name not in (DATABASE, LINES)]
+        if not turns:
+            return (DATABASE,), ()
+        self._turns += 1
+        return turns[(self._turns - 1) % len(turns)]
+
+    def _search_known_center(self, edges: np.ndarray, levels: DistancePyramid, best: Alignment,
+                             searches: tuple[str, ...]) -> tuple[Alignment, bool, float]:
+        """``best`` (not trusted) or the relocalisation (``searches``) at the fixed centre of
+        the camera trusted last, if that one is trusted: (alignment, trusted, ms proposing
+        candidates)."""
+        center = self.centers[self._last_index]
+        cal = self.calibrator
         if self._at_known is None or not np.array_equal(self._at_known[0], center):
             self._at_known = (center.copy(), cal.at_center(center))
-        a, ms = self._at_known[1].relocalise(edges, levels)
-        return (a, True, ms) if cal.judge(a)[0] else (best, False, ms)
-
-    def _quick_search(self) -> bool:
-        """Whether this relocalisation searches the main database only: after
-        ``quick_after_failures`` failed in a row, all but every ``full_search_every``-th
-        frame."""
-        every = max(1, self.config.full_search_every)
-        failed = self._failed_searches - self.config.quick_after_failures
-        return failed >= 0 and failed % every != every - 1
+        a, ms = self._at_known[1].relocalise(edges, levels, searches)
+        return (a, True, ms) if a is not None and cal.judge(a)[0] else (best, False, ms)
 
     def _identify(self, levels, a: Alignment) -> tuple[Alignment, int | None]:
         """Which camera a relocalised alignment (centre free) shows: a known one when the

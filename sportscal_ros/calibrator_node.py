@@ -1,8 +1,8 @@
 """The ``calibrator`` node: edge images in, the broadcast camera out.
 
-Subscribes ``edges`` (sensor_msgs/Image mono8, keep-last 1, best-effort). Every frame is
-calibrated by ``sportscal_core.track.Tracker`` (refined from the previous frame, relocalised by
-database retrieval when that fails; ``tracking: false``: ``Calibrator.calibrate`` every frame).
+Subscribes ``edges`` (sensor_msgs/Image mono8, keep-last ``input_queue_depth`` (4),
+best-effort). Every frame is calibrated by ``sportscal_core.track.Tracker`` (refined from the
+previous frame, relocalised by database retrieval when that fails; ``tracking: false``: ``Calibrator.calibrate`` every frame).
 For every frame it processes it publishes, reliable depth 10, with the edge image's stamp:
 
 * ``calibration_status`` (diagnostic_msgs/DiagnosticArray): one status per processed frame,
@@ -47,11 +47,19 @@ from sportscal_ros.conversions import (camera_info_msg, copy_header, diagnostic_
                                        pose_covariance_msg, pose_msg, stamp_ns)
 from sportscal_ros.image_conversion import (ImageConversionError, array_to_image,
                                             compressed_to_array, image_to_array)
-from sportscal_ros.node_common import (INPUT_QOS, OUTPUT_QOS, FrameStats, StartupError,
+from sportscal_ros.node_common import (OUTPUT_QOS, FrameStats, StartupError,
                                        classify_image_error, declare, diagnostics_timer,
-                                       process_age_s, publish_node_status, run_node)
+                                       input_qos, process_age_s, publish_node_status,
+                                       run_node)
 
 LOG_THROTTLE_S = 5.0
+INPUT_QUEUE_DEPTH = 4
+"""Default ``input_queue_depth``: a full relocalisation after a lost camera takes 100-150 ms
+(Japan qualifier dev clip, this 2-core machine) while the frames between (tracked, or the
+main database only) take 5-15 ms, so four waiting frames (160 ms at 25 fps) let the node
+catch up instead of dropping one to three frames at each such search."""
+HURRY_WAIT_MS = 20.0
+"""Default ``hurry_wait_ms``: half a frame period at 25 fps."""
 OVERLAY_CACHE = 32
 """Frames kept to pair with edge images for the overlay (about 1 s at 30 fps)."""
 
@@ -128,6 +136,17 @@ class CalibratorNode(Node):
         self.compressed = declare(self, "compressed", False,
                                   "for the overlay: subscribe image/compressed instead of image",
                                   read_only=True)
+        depth = declare(self, "input_queue_depth", INPUT_QUEUE_DEPTH,
+                        "edge images that wait while an earlier one is calibrated (keep-last, "
+                        "best-effort; taken in order): 1 keeps only the newest and drops a "
+                        "frame at every slow relocalisation; N adds at most N frame periods "
+                        "of lag", low=1, high=50, read_only=True)
+        self.input_qos = input_qos(depth)
+        self.hurry_wait_ms = declare(self, "hurry_wait_ms", HURRY_WAIT_MS,
+                                     "an edge image that waited longer than this (ms) in the "
+                                     "input queue is calibrated in a hurry: in a lost stretch "
+                                     "it searches the main database only, so the node catches "
+                                     "up (0: never)", low=0.0, high=10000.0)
         self.timer = diagnostics_timer(self, self._publish_diagnostics)  # runs once spinning
 
         try:
@@ -162,6 +181,7 @@ class CalibratorNode(Node):
 
         self.stats = FrameStats()
         self.outcomes: Counter = Counter()
+        self.hurried = 0  # frames calibrated in a hurry (``hurry_wait_ms``)
         self._confidences: deque = deque(maxlen=100)
         self._last = None  # last CameraEstimate
         self._frames: deque = deque(maxlen=OVERLAY_CACHE)
@@ -177,7 +197,7 @@ class CalibratorNode(Node):
                                                 OUTPUT_QOS)
         self.diag_pub = self.create_publisher(DiagnosticArray, "/diagnostics", OUTPUT_QOS)
         self.image_sub = None
-        self.sub = self.create_subscription(Image, "edges", self._on_edges, INPUT_QOS)
+        self.sub = self.create_subscription(Image, "edges", self._on_edges, self.input_qos)
         self.overlay_timer = self.create_timer(0.5, self._update_image_subscription)
         self.add_post_set_parameters_callback(self._apply_parameters)
         fb = self.calibrator.fallback
@@ -194,11 +214,13 @@ class CalibratorNode(Node):
 
     # ------------------------------------------------------------------ parameters
     def _apply_parameters(self, params) -> None:
-        """Accepted run-time values of ``confidence_threshold`` and ``top_k`` (ranges and
-        read-only parameters are checked by rclpy before)."""
+        """Accepted run-time values of ``confidence_threshold``, ``top_k`` and
+        ``hurry_wait_ms`` (ranges and read-only parameters are checked by rclpy before)."""
         config = self.calibrator.config
         for p in params:
-            if p.name == "confidence_threshold":
+            if p.name == "hurry_wait_ms":
+                self.hurry_wait_ms = float(p.value)
+            elif p.name == "confidence_threshold":
                 config = replace(config, confidence_threshold=float(p.value))
             elif p.name == "top_k":
                 config = replace(config, top_k=int(p.value))
@@ -212,10 +234,10 @@ class CalibratorNode(Node):
         if wanted and self.image_sub is None:
             if self.compressed:
                 self.image_sub = self.create_subscription(
-                    CompressedImage, "image/compressed", self._on_frame, INPUT_QOS)
+                    CompressedImage, "image/compressed", self._on_frame, self.input_qos)
             else:
                 self.image_sub = self.create_subscription(Image, "image", self._on_frame,
-                                                          INPUT_QOS)
+                                                          self.input_qos)
             self.get_logger().info(f"overlay subscribed: reading {self.image_sub.topic_name}")
         elif not wanted and self.image_sub is not None:
             self.destroy_subscription(self.image_sub)
@@ -259,8 +281,9 @@ class CalibratorNode(Node):
         self.get_logger().warning(f"skipping edge image ({reason}): {text}",
                                   throttle_duration_sec=LOG_THROTTLE_S)
 
-    def _on_edges(self, msg: Image) -> None:
+    def _on_edges(self, msg: Image, info: dict) -> None:
         t = self.stats.arrived()
+        waited_ms = queue_wait_ms(info)
         if msg.encoding != "mono8":
             self._skip("edges_not_mono8", f"edge images must be mono8, got '{msg.encoding}'")
             return
@@ -275,7 +298,9 @@ class CalibratorNode(Node):
             self.tracker.reset()  # time went backwards (a replayed bag): a new sequence
         self._last_stamp = stamp
         try:
-            est = self.tracker.update(edges) if self.tracker is not None \
+            hurry = 0 < self.hurry_wait_ms < waited_ms
+            self.hurried += hurry
+            est = self.tracker.update(edges, hurry=hurry) if self.tracker is not None \
                 else self.calibrator.calibrate(edges)
         except ValueError as exc:  # e.g. another aspect ratio than the database
             self._skip("bad_edges", str(exc))
@@ -300,7 +325,7 @@ class CalibratorNode(Node):
             except ValueError as exc:
                 trusted, est = False, replace(est, ok=False, reason=f"invalid result ({exc})")
         self.outcomes["calibrated" if trusted else est.reason or "not calibrated"] += 1
-        self.status_pub.publish(self._frame_status(header, est, trusted, w, h))
+        self.status_pub.publish(self._frame_status(header, est, trusted, w, h, waited_ms))
         if trusted:
             for pub, out in zip((self.pose_pub, self.info_pub, self.ptz_pub, self.h_pub,
                                  self.pose_cov_pub), outputs):
@@ -311,11 +336,12 @@ class CalibratorNode(Node):
         if self.image_sub is not None and self.overlay_pub.get_subscription_count() > 0:
             self._publish_overlay(header, est)
 
-    def _frame_status(self, header, est, trusted: bool, w: int, h: int) -> DiagnosticArray:
+    def _frame_status(self, header, est, trusted: bool, w: int, h: int,
+                      waited_ms: float) -> DiagnosticArray:
         values = {"ok": trusted, "reason": est.reason, "confidence": est.confidence,
                   "state": est.state, "position": est.position,
                   "precision": est.precision, "recall": est.recall,
-                  "width": w, "height": h}
+                  "width": w, "height": h, "queue_wait_ms": waited_ms}
         if est.camera is not None:
             cam = est.camera if tuple(est.camera.image_size) == (w, h) \
                 else est.camera.scaled((w, h))
@@ -346,6 +372,7 @@ class CalibratorNode(Node):
             if reason not in ("calibrated", "overlay_without_frame"):
                 values[f"not_calibrated.{reason}"] = n
         values["overlay_without_frame"] = self.outcomes["overlay_without_frame"]
+        values["hurried"] = self.hurried
         values["pose_rate_hz"] = values.pop("output_rate_hz")
         last = self._last
         values["confidence_last"] = last.confidence if last is not None else 0.0
@@ -371,6 +398,13 @@ class CalibratorNode(Node):
         """One-line summary for the shutdown log."""
         return (f"received {self.stats.counts['received']}, calibrated "
                 f"{self.outcomes['calibrated']}, skipped {sum(self.stats.skips.values())}")
+
+
+def queue_wait_ms(info: dict) -> float:
+    """How long (ms) a message waited after the middleware received it (its MessageInfo's
+    ``received_timestamp``, ns of the system clock); 0 where the middleware gives none."""
+    received = int(info.get("received_timestamp", 0) or 0)
+    return max(0.0, (time.time_ns() - received) / 1e6) if received > 0 else 0.0
 
 
 def _startup_times(age0: float | None, timings: dict[str, float]) -> str:

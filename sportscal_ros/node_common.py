@@ -13,27 +13,35 @@ from pathlib import Path
 
 import numpy as np
 
-__all__ = ["INPUT_QOS", "OUTPUT_QOS", "StartupError", "FrameStats", "declare", "run_node",
-           "classify_image_error", "publish_node_status", "diagnostics_timer"]
+__all__ = ["INPUT_QOS", "OUTPUT_QOS", "input_qos", "StartupError", "FrameStats", "declare",
+           "run_node",           "classify_image_error", "publish_node_status", "diagnostics_timer"]
 
 
 class StartupError(RuntimeError):
     """A node cannot start (unknown detector, unreadable database ...): exit non-zero."""
 
 
-def _qos():
+def input_qos(depth: int = 1):
+    """QoS of an image input: keep-last ``depth``, best-effort, volatile. Depth 1: always the
+    newest frame (a frame that arrives while an earlier one waits replaces it); N: up to N
+    frames wait while the node is busy, taken in order (at most N frame periods of lag)."""
     from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
-    inp = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
-                     reliability=ReliabilityPolicy.BEST_EFFORT,
-                     durability=DurabilityPolicy.VOLATILE)
-    out = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10,
-                     reliability=ReliabilityPolicy.RELIABLE,
-                     durability=DurabilityPolicy.VOLATILE)
-    return inp, out
+    return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=int(depth),
+                      reliability=ReliabilityPolicy.BEST_EFFORT,
+                      durability=DurabilityPolicy.VOLATILE)
 
 
-INPUT_QOS, OUTPUT_QOS = _qos()
-"""Inputs: keep-last 1, best-effort (always the newest frame); outputs: reliable, depth 10."""
+def _output_qos():
+    from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+    return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10,
+                      reliability=ReliabilityPolicy.RELIABLE,
+                      durability=DurabilityPolicy.VOLATILE)
+
+
+INPUT_QOS = input_qos(1)
+"""The detector's image input: keep-last 1, best-effort (always the newest frame)."""
+OUTPUT_QOS = _output_qos()
+"""Outputs: reliable, depth 10."""
 
 
 def declare(node, name: str, default, description: str, *, low=None, high=None, step=None,

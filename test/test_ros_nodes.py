@@ -263,7 +263,7 @@ def test_parameters_declared_with_descriptions_and_ranges(hog_db):
         assert det.get_parameter("detector").value == "classical"
         names = ["sport", "prior", "database", "feature", "confidence_threshold", "top_k",
                  "compressed", "diagnostics_period_s", "tracking", "mount_center_m",
-                 "mount_tolerance_m", "mount_file"]
+                 "mount_tolerance_m", "mount_file", "input_queue_depth", "hurry_wait_ms"]
         for d in cal.describe_parameters(names):
             assert d.description, d.name
         (conf, top_k, period) = cal.describe_parameters(["confidence_threshold", "top_k",
@@ -278,6 +278,10 @@ def test_parameters_declared_with_descriptions_and_ranges(hog_db):
         assert not cal.set_parameters([Parameter("confidence_threshold", value=2.0)])[0].successful
         assert cal.set_parameters([Parameter("confidence_threshold", value=0.7)])[0].successful
         assert cal.calibrator.config.confidence_threshold == 0.7
+        assert cal.input_qos.depth == 4
+        assert not cal.set_parameters([Parameter("input_queue_depth", value=1)])[0].successful
+        assert cal.set_parameters([Parameter("hurry_wait_ms", value=0.0)])[0].successful
+        assert cal.hurry_wait_ms == 0.0
         assert not cal.set_parameters([Parameter("sport", value="tennis")])[0].successful
         cal.destroy_node()
         det.destroy_node()
@@ -391,3 +395,12 @@ def test_bringup_runs_both_and_stops_cleanly(ros_env, tmp_path, hog_db):
                ros_env, tmp_path / "bringup_bad.log")
     rc = bad.wait(60)
     assert rc != 0 and "calibrator exited with status 1" in bad.output(), bad.output()
+
+
+def test_queue_wait_is_measured_from_the_middleware_receipt():
+    from sportscal_ros.calibrator_node import queue_wait_ms
+    now = time.time_ns()
+    assert 50.0 <= queue_wait_ms({"received_timestamp": now - 50_000_000}) < 5000.0
+    assert queue_wait_ms({"received_timestamp": 0}) == 0.0  # none given
+    assert queue_wait_ms({}) == 0.0
+    assert queue_wait_ms({"received_timestamp": now + 10**9}) == 0.0  # clock skew: no wait

@@ -265,34 +265,77 @@ def test_calibrate_sequence_of_rgb_frames_times_the_detector(calibrator, tmp_pat
         assert timing["total"] >= timing["detect"] + 0.9 * rest
 
 
-@pytest.mark.parametrize("every, after, full", [
-    (4, 2, [True, True, False, False, False, True, False]),
-    (4, 3, [True, True, True, False, False, False, True]),
-    (1, 2, [True] * 7)])
-def test_failed_relocalisations_search_the_fallback_only_every_few_frames(calibrator, every,
-                                                                        after, full):
-    """Frames without the field (here: random strokes) fail relocalisation; after
-    ``quick_after_failures`` in a row the fallback database is searched only every
-    ``full_search_every``-th frame, and a field found again is relocalised on the first
-    frame."""
+def _recording_searches(calibrator):
+    """A copy of ``calibrator`` with a fallback (a copy of itself) whose searches append
+    their names to the returned list."""
     import copy
     cal = copy.copy(calibrator)
-    searched = []
-    search = calibrator._search
     cal.fallback = copy.copy(calibrator)
-    cal.fallback._search = lambda *args: (searched.append(True), search(*args))[1]
-    tracker = Tracker(cal, TrackerConfig(full_search_every=every, quick_after_failures=after))
+    ran = []
+
+    def recorded(name, search):
+        return lambda *args: (ran.append(name), search(*args))[1]
+    cal._search = recorded("database", calibrator._search)
+    cal.fallback._search = recorded("fallback", calibrator._search)
+    cal._line_search = recorded("lines", calibrator._line_search)
+    return cal, ran
+
+
+def test_a_lost_stretch_takes_the_extra_searches_in_turn(calibrator):
+    """Frames without the field (random strokes) fail relocalisation: the first searches the
+    database and the fallback; then each frame the database and one more search in turn
+    (line hypotheses, fallback); a hurried frame the database only, its turn taken by the
+    next frame; a field found again is relocalised on the first frame."""
+    cal, ran = _recording_searches(calibrator)
+    tracker = Tracker(cal)
     blank = np.zeros((720, 1280), np.uint8)
-    used = []
-    for i in range(7):
-        before = len(searched)
-        assert not tracker.update(cluttered(blank, 200, seed=i)).ok
-        used.append(len(searched) > before)
-    assert used == full
+    per_frame = []
+    for i, hurry in enumerate([False, False, False, True, False, False]):
+        before = len(ran)
+        assert not tracker.update(cluttered(blank, 200, seed=i), hurry=hurry).ok
+        per_frame.append(ran[before:])
+    assert per_frame == [["database", "fallback"], ["database", "lines"],
+                         ["database", "fallback"], ["database"], ["database", "lines"],
+                         ["database", "fallback"]]
     cam = operator_camera(30)
-    est = tracker.update(edges_of(cam))
+    est = tracker.update(edges_of(cam), hurry=True)
     assert est.ok and est.state == RELOCALISING
     assert iou_part(est.homography, cam.homography, SIZE, RECT) > 0.95
+
+
+def test_no_lost_frame_searches_more_than_three_times(calibrator, monkeypatch):
+    """With a known centre as well (a camera tracked before a cut), the turns are: the free
+    line hypotheses, the known centre's database and fallback, its line hypotheses, the free
+    fallback; each frame also searches the main database freely."""
+    import copy
+    from sportscal_core.pipeline import Calibrator
+    cal = copy.copy(calibrator)
+    cal.fallback = copy.copy(calibrator)
+    tracker = Tracker(cal, center=CENTER)
+    for i in range(3):
+        assert tracker.update(edges_of(operator_camera(i))).ok
+    tracker.reset()
+    calls = []
+    relocalise = Calibrator.relocalise
+
+    def recorded(self, edges, levels, searches=None):
+        calls.append(("free" if self.mount is None else "centre", searches))
+        return relocalise(self, edges, levels, searches)
+    monkeypatch.setattr(Calibrator, "relocalise", recorded)
+    blank = np.zeros((720, 1280), np.uint8)
+    per_frame = []
+    for i in range(6):
+        before = len(calls)
+        assert not tracker.update(cluttered(blank, 200, seed=i)).ok
+        per_frame.append(calls[before:])
+    db, fb, lines = "database", "fallback", "lines"
+    assert per_frame == [[("free", (db, fb))],
+                         [("free", (db, lines))],
+                         [("free", (db,)), ("centre", (db, fb))],
+                         [("free", (db,)), ("centre", (lines,))],
+                         [("free", (db, fb))],
+                         [("free", (db, lines))]]
+    assert max(sum(len(s) for _, s in frame) for frame in per_frame) == 3
 
 
 def test_the_tracked_confidence_threshold_follows_the_configured_one():
@@ -311,8 +354,9 @@ class _LooksElsewhere:
 
 
 def _cut_back_to_a_known_camera(calibrator, search: bool):
-    """(estimate, camera) of a frame after a cut whose free candidates all look elsewhere,
-    in a stream that tracked a camera at the fixed centre ``CENTER`` before the cut."""
+    """(estimates of its first two frames, camera) of a shot after a cut whose free
+    candidates all look elsewhere, in a stream that tracked a camera at the fixed centre
+    ``CENTER`` before the cut."""
     import copy
     from dataclasses import replace
     cal = copy.copy(calibrator)
@@ -323,18 +367,19 @@ def _cut_back_to_a_known_camera(calibrator, search: bool):
     tracker.reset()
     cal.retrieval = _LooksElsewhere()
     cam = operator_camera(60)
-    return tracker.update(edges_of(cam)), cam
+    return [tracker.update(edges_of(cam)) for _ in range(2)], cam
 
 
 def test_a_cut_back_to_a_known_camera_is_searched_at_its_centre(calibrator):
-    """After a cut, a frame the free search misses is found by the search at the fixed
-    centre of the camera trusted last."""
-    est, cam = _cut_back_to_a_known_camera(calibrator, search=True)
+    """After a cut, a shot the free search misses is found by the search at the fixed
+    centre of the camera trusted last, on its second frame (the first searches freely)."""
+    (first, est), cam = _cut_back_to_a_known_camera(calibrator, search=True)
+    assert not first.ok and first.state == LOST
     assert est.ok and est.state == RELOCALISING
     assert iou_part(est.homography, cam.homography, SIZE, RECT) > 0.95
     assert np.linalg.norm(est.camera.center - CENTER) < 1.0
 
 
-def test_without_the_known_centre_search_that_frame_is_lost(calibrator):
-    est, _ = _cut_back_to_a_known_camera(calibrator, search=False)
-    assert not est.ok and est.state == LOST
+def test_without_the_known_centre_search_that_shot_is_lost(calibrator):
+    estimates, _ = _cut_back_to_a_known_camera(calibrator, search=False)
+    assert [(e.ok, e.state) for e in estimates] == [(False, LOST)] * 2
