@@ -34,8 +34,9 @@ def _crowd(rng: np.random.Generator) -> np.ndarray:
     return cv2.resize(blocks, SIZE, interpolation=cv2.INTER_NEAREST)
 
 
-def tennis_frame(court_bgr, surround_bgr, seed: int = 0):
-    """(BGR frame, true marking mask, surface mask) of the tennis prior's mean end camera."""
+def tennis_frame(court_bgr, surround_bgr, seed: int = 0, paint_bgr=(235, 238, 240)):
+    """(BGR frame, true marking mask, surface mask) of the tennis prior's mean end camera,
+    the lines painted ``paint_bgr`` (default white)."""
     rng = np.random.default_rng(seed)
     t = load_template("tennis")
     cam = PTZCamera(2200.0, np.radians(90.0), np.radians(-24.0), np.array([-18.0, 5.485, 12.0]),
@@ -51,7 +52,7 @@ def tennis_frame(court_bgr, surround_bgr, seed: int = 0):
     img += rng.normal(0, 3, img.shape)
     paint = render_edges(h, t, SIZE, physical_width=True)
     alpha = paint.astype(np.float32)[..., None] / 255.0
-    img = img * (1 - alpha) + np.float32([235, 238, 240]) * alpha
+    img = img * (1 - alpha) + np.float32(paint_bgr) * alpha
     return np.clip(img, 0, 255).astype(np.uint8), paint, surface
 
 
@@ -60,7 +61,8 @@ def scores(edges: np.ndarray, truth: np.ndarray) -> tuple[float, float]:
     det, tru = edges >= 128, truth >= 128
     d_true = cv2.distanceTransform((~tru).view(np.uint8), cv2.DIST_L2, 3)
     d_det = cv2.distanceTransform((~det).view(np.uint8), cv2.DIST_L2, 3)
-    return float((d_true[det] <= TOL_PX).mean()), float((d_det[tru] <= TOL_PX).mean())
+    precision = float((d_true[det] <= TOL_PX).mean()) if det.any() else 0.0
+    return precision, float((d_det[tru] <= TOL_PX).mean())
 
 
 @pytest.mark.parametrize("name", SURFACES)
@@ -69,6 +71,33 @@ def test_markings_found_on_any_surface_colour(name):
     img, truth, _ = tennis_frame(court, surround)
     p, r = scores(ClassicalDetector().detect(img).edges, truth)
     assert p >= 0.9 and r >= 0.8, f"{name}: precision {p:.2f} recall {r:.2f}"
+
+
+# light surface BGR, line paint BGR: markings darker than the surface
+DARK_LINES = {"red lines on white ice": ((232, 235, 236), (45, 40, 190)),
+              "blue lines on white ice": ((232, 235, 236), (150, 60, 20)),
+              "navy lines on light wood": ((125, 175, 215), (75, 45, 35))}
+
+
+@pytest.mark.parametrize("name", DARK_LINES)
+def test_the_indoor_detector_finds_markings_darker_than_the_surface(name):
+    """Coloured lines on white ice and dark lines on a light wooden floor are narrow and
+    darker than the surface: ``classical-indoor`` finds them, the white-line detector not."""
+    from sportscal_core.detect import load_detector
+    surface, paint = DARK_LINES[name]
+    img, truth, _ = tennis_frame(surface, None, paint_bgr=paint)
+    p, r = scores(load_detector("classical-indoor").detect(img).edges, truth)
+    assert p >= 0.9 and r >= 0.8, f"{name}: precision {p:.2f} recall {r:.2f}"
+    _, r_white = scores(ClassicalDetector().detect(img).edges, truth)
+    assert r_white < 0.2, f"{name}: the white-line detector's recall {r_white:.2f}"
+
+
+@pytest.mark.parametrize("name", ["clay", "grass"])
+def test_the_indoor_detector_keeps_to_white_lines_on_darker_surfaces(name):
+    from sportscal_core.detect import load_detector
+    img, _, _ = tennis_frame(*SURFACES[name])
+    np.testing.assert_array_equal(load_detector("classical-indoor").detect(img).edges,
+                                  ClassicalDetector().detect(img).edges)
 
 
 def test_surface_colours_are_the_frames_own():

@@ -4,6 +4,7 @@
 (``name``, ``detect(image_bgr) -> Detection``) and validates its input with ``validate_image``.
 
 Detectors: ``"classical"`` (colour segmentation + ridge filter, no weights; see ``classical``),
+``"classical-indoor"`` (the same, also finding markings darker than a light surface),
 ``"network"`` (two-stage U-Net, surface then markings, the bundled soccer weights; see
 ``network``) and ``"network-<sport>"`` for every other sport with bundled weights
 (``models/detector_<sport>.pt``). Others register themselves with
@@ -17,7 +18,7 @@ from pathlib import Path
 
 from .base import (MAX_SIDE, MIN_HEIGHT, MIN_WIDTH, MODEL_DIR, Detection, MarkingDetector,
                    validate_image)
-from .classical import ClassicalDetector, ClassicalParams
+from .classical import ClassicalDetector, ClassicalParams, IndoorDetector
 
 __all__ = [
     "MAX_SIDE",
@@ -25,6 +26,7 @@ __all__ = [
     "MIN_WIDTH",
     "ClassicalDetector",
     "ClassicalParams",
+    "IndoorDetector",
     "Detection",
     "MarkingDetector",
     "available_detectors",
@@ -45,6 +47,7 @@ def _network_detector(weights: str | Path | None = None, **kwargs: object) -> Ma
 
 
 _FACTORIES: dict[str, Callable[..., MarkingDetector]] = {"classical": ClassicalDetector,
+                                                         "classical-indoor": IndoorDetector,
                                                          "network": _network_detector}
 
 
@@ -83,7 +86,9 @@ labelled Premier League dev stills it finds the true markings at 4 px with preci
 recall 0.76 against the soccer network's 0.74 / 0.74 at over 10x the time, and it calibrates
 the two WorldCup frames to IoU_part 97.1 / 98.8 % (network 97.0 / 96.7, frame 17 refused).
 Volleyball keeps its bundled network (chosen on its synthetic bag; no real volleyball clip
-calibrates with either yet)."""
+calibrates with either yet). Ice hockey and basketball keep ``classical`` although their
+lines are often darker than the surface (``classical-indoor`` finds those: the basketball dev
+clip's navy lines on light wood), because neither calibrates a dev frame yet (2026-12-22)."""
 
 
 def default_detector(sport: str) -> str:

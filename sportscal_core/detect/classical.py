@@ -23,7 +23,9 @@ size, pixel-aligned):
    Mono input: candidates are smooth (low local standard deviation: the crowd is textured) and
    within an intensity band around the lower half's histogram peak, reaching down to
    ``mono_shadow`` times it; the rest is the same.
-2. **Markings**.  Painted lines are white: bright in all three channels.  The "whiteness"
+2. **Markings**.  Painted lines are white: bright in all three channels (on a light surface,
+   ``dark_surface_whiteness``, also dark: the same ridge test with the signs turned, and
+   only occluders wider than a line, since coloured paint is no surface colour either).  The "whiteness"
    ``min(B, G, R)`` (= V (1 - S) of HSV) is high on lines and low on grass, yellow/red/blue
    shirts and green boards (mono input: the intensity).  A line of width ``w < 2 tau`` is a
    *ridge* of whiteness: brighter than both pixels ``tau`` away across it.  For each of four
@@ -59,7 +61,12 @@ from ..camera import REFERENCE_WIDTH_PX
 from .base import Detection, validate_image
 from .surface_colours import SurfaceColours, fit_surface_colours
 
-__all__ = ["ClassicalParams", "ClassicalDetector"]
+__all__ = ["ClassicalParams", "ClassicalDetector", "IndoorDetector", "INDOOR_DARK_WHITENESS"]
+
+INDOOR_DARK_WHITENESS = 100.0
+"""``dark_surface_whiteness`` of ``classical-indoor``: the light wooden floor of the
+basketball dev clip has a mean whiteness (min(B, G, R)) of 119-121 over its surface mask, white
+ice 192-205; grass, clay and the hard courts of the dev set 41-109 (measured 2026-12-22)."""
 
 
 
@@ -104,6 +111,12 @@ class ClassicalParams:
     """Pieces shorter than ``long_px`` must be line-like: the ratio of their principal axes
     at least this (watermark logos, letters painted on a court, player fragments and goal-net
     patches are compact)."""
+    dark_surface_whiteness: float = 256.0
+    """On a surface whose mean whiteness is at least this, markings darker than the surface
+    are found as well (a ridge of darkness: coloured lines on white ice, dark lines on a
+    light wooden floor; white lines still count). Above 255 (the default): white markings
+    only, as on grass, clay and hard courts, where a dark ridge is a shadow, a seam or a
+    player's leg. :class:`IndoorDetector` sets :data:`INDOOR_DARK_WHITENESS`."""
     long_px: float = 120.0
     """Pieces at least this long (bounding-box diagonal, px at 1280 width) are kept whatever
     their shape (a whole centre circle, a penalty box corner)."""
@@ -353,6 +366,7 @@ class ClassicalDetector:
         L = max(3, _odd(12 * s))
         along_x = cv2.blur(white, (L, 1))  # for near-horizontal lines (offset along y)
         along_y = cv2.blur(white, (1, L))  # for near-vertical lines (offset along x)
+        dark = glob >= p.dark_surface_whiteness
         ridge = np.zeros((bh, ww), np.uint8)
         inner = ridge[tau:-tau, tau:-tau]
         for img, (dy, dx) in ((along_x, (tau, 0)), (along_y, (0, tau)),
@@ -361,6 +375,8 @@ class ClassicalDetector:
             a = img[tau - dy : bh - tau - dy, tau - dx : ww - tau - dx]
             bb = img[tau + dy : bh - tau + dy, tau + dx : ww - tau + dx]
             cv2.max(inner, cv2.min(cv2.subtract(c, a), cv2.subtract(c, bb)), dst=inner)
+            if dark:  # narrower than 2 tau and darker than both sides
+                cv2.max(inner, cv2.min(cv2.subtract(a, c), cv2.subtract(bb, c)), dst=inner)
         strong = cv2.compare(ridge, thr, cv2.CMP_GT)
         weak = cv2.compare(ridge, cv2.multiply(thr, p.hysteresis, dtype=cv2.CV_8U), cv2.CMP_GT)
         # ---- occluders: thick white blobs (an opening wider than any line) and pixels that are
@@ -377,7 +393,10 @@ class ClassicalDetector:
             other = np.zeros_like(bright)
         else:  # mono: no colour, but shorts, boots and shadows are darker than the grass
             other = cv2.compare(white, cv2.multiply(bgw, p.mono_dark), cv2.CMP_LT)
-        other = cv2.morphologyEx(other, cv2.MORPH_OPEN, np.ones((2, 2), np.uint8))
+        # (with dark markings, only what is wider than a line: the lines are not a surface
+        # colour either)
+        ko = tau + 1 if dark else 2
+        other = cv2.morphologyEx(other, cv2.MORPH_OPEN, np.ones((ko, ko), np.uint8))
         occ = cv2.bitwise_or(occ, other)
         eo = max(1, int(round(p.occluder_margin_px * s)))
         occ = cv2.dilate(occ, np.ones((2 * eo + 1, 2 * eo + 1), np.uint8))
@@ -398,3 +417,14 @@ class ClassicalDetector:
         if not keep.any():
             return None, 0
         return np.take(keep.astype(np.uint8) * np.uint8(255), lab), r0
+
+
+class IndoorDetector(ClassicalDetector):
+    """``classical-indoor``: the classical detector that also finds markings darker than a
+    light surface (``dark_surface_whiteness`` = :data:`INDOOR_DARK_WHITENESS`)."""
+
+    name = "classical-indoor"
+
+    def __init__(self, params: ClassicalParams | None = None, **overrides: object) -> None:
+        super().__init__(params, **{"dark_surface_whiteness": INDOOR_DARK_WHITENESS,
+                                    **overrides})
