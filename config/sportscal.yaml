@@ -21,7 +21,8 @@
 
     # ---- detector
     # Marking detector (sportscal_core.detect registry name): classical, network (soccer
-    # weights) or network-<sport> (e.g. network-volleyball: use it for indoor volleyball).
+    # weights), network-<sport> (e.g. network-tennis, the tennis default; network-volleyball
+    # for the synthetic volleyball bag) or classical-indoor (also dark lines on ice or wood).
     detector: classical
 
     # ---- calibrator

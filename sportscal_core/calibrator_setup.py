@@ -7,7 +7,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from .database import FeatureDatabase, load_or_build_default
-from .detect import load_detector
+from .detect import load_detector, resolve_detector
 from .features import default_fallback, default_feature
 from .fields import load_template
 from .mount import Mount
@@ -55,8 +55,9 @@ class CalibratorSetup:
     feature: str | None = None
     """Feature for the default database (None: the sport's; a given database records its
     own)."""
-    detector: str | None = "classical"
-    """Marking detector for RGB frames; None for edge images only."""
+    detector: str | None = "default"
+    """Marking detector for RGB frames: a registry name, ``"default"`` (the sport's,
+    :data:`~sportscal_core.detect.DEFAULT_DETECTOR`), or None for edge images only."""
     config: CalibratorConfig = CalibratorConfig()
     fallback: str | None = "default"
     """Feature of a second database searched when the first answer is not trusted
@@ -80,6 +81,10 @@ class CalibratorSetup:
         primary = self.feature or default_feature(self.sport)
         return None if name is None or (self.database is None and name == primary) else name
 
+    def detector_name(self) -> str | None:
+        """The marking detector's registry name (the sport's for ``"default"``)."""
+        return resolve_detector(self.detector, self.sport)
+
     def check(self) -> None:
         """Fail early with a clear error (missing database file, unknown names)."""
         for path in (self.database, self.fallback_database):
@@ -87,7 +92,7 @@ class CalibratorSetup:
                 raise FileNotFoundError(f"no such database: {path}")
         load_template(self.sport)
         if self.detector is not None:
-            load_detector(self.detector)
+            load_detector(self.detector_name())
 
     def load_database(self) -> FeatureDatabase:
         """The given database, or the cached default of the sport."""
@@ -126,7 +131,7 @@ class CalibratorSetup:
         fb = self.load_fallback()
         clock.lap("fallback")
         template = load_template(self.sport)
-        detector = load_detector(self.detector) if self.detector is not None else None
+        detector = load_detector(self.detector_name()) if self.detector is not None else None
         fallback = None if fb is None else Calibrator(fb, fb.load_feature(), template,
                                                       self.config, mount=self.mount)
         cal = Calibrator(db, db.load_feature(), template, self.config, detector, fallback,

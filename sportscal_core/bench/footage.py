@@ -95,7 +95,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help="which part of manifest sources to run (default: dev)")
     p.add_argument("--sport", choices=available_sports(), default="soccer",
                    help="sport of SOURCES given as paths (manifest ids carry their own)")
-    p.add_argument("--detector", help="marking detector (default: the calibrator's default)")
+    p.add_argument("--detector", help="marking detector (default: each source's sport's, "
+                                      "DEFAULT_DETECTOR)")
     p.add_argument("--database", help="feature-pose database (default: the sport's cached one)")
     add_fallback_arguments(p)
     p.add_argument("--max-frames", type=int, default=0, help="at most this many frames a "

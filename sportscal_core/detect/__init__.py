@@ -35,6 +35,7 @@ __all__ = [
     "register_network_weights",
     "DEFAULT_DETECTOR",
     "default_detector",
+    "resolve_detector",
     "validate_image",
 ]
 
@@ -78,23 +79,43 @@ def available_detectors() -> tuple[str, ...]:
     return tuple(sorted(_FACTORIES))
 
 
-DEFAULT_DETECTOR = {"soccer": "classical", "tennis": "classical", "basketball": "classical",
-                    "ice_hockey": "classical", "volleyball": "network-volleyball"}
+DEFAULT_DETECTOR = {"soccer": "classical", "tennis": "network-tennis",
+                    "basketball": "classical", "ice_hockey": "classical",
+                    "volleyball": "classical"}
 """Each sport's marking detector, chosen on real footage (``sportscal bench footage``, dev
-part): the classical detector adapts to any surface colour and runs in a few ms; on the 111
-labelled Premier League dev stills it finds the true markings at 4 px with precision 0.70 /
-recall 0.76 against the soccer network's 0.74 / 0.74 at over 10x the time, and it calibrates
-the two WorldCup frames to IoU_part 97.1 / 98.8 % (network 97.0 / 96.7, frame 17 refused).
-Volleyball keeps its bundled network (chosen on its synthetic bag; no real volleyball clip
-calibrates with either yet). Ice hockey and basketball keep ``classical`` although their
-lines are often darker than the surface (``classical-indoor`` finds those: the basketball dev
-clip's navy lines on light wood), because neither calibrates a dev frame yet (2026-12-22)."""
+part), not on the synthetic frames the networks were trained on:
+
+- soccer, ``classical``: it adapts to any surface colour and runs in a few ms; on the 111
+  labelled Premier League dev stills it finds the true markings at 4 px with precision 0.70 /
+  recall 0.76 against the soccer network's 0.74 / 0.74 at over 10x the time, and it
+  calibrates the two WorldCup frames to IoU_part 97.1 / 98.8 % (network 97.0 / 96.7, frame
+  17 refused);
+- tennis, ``network-tennis`` (2026-12-22): the tennis dev sources trust 1232 of 1392 frames
+  with it against 1227 with ``classical`` (Roland-Garros clay stills 16 of 16 against 11,
+  every broadcast clip 100 % with both, the club clay clip 0 with both), at 25-28 ms a
+  1280x720 frame against 13-19 ms;
+- volleyball, ``classical`` (2026-12-22; before: its network, chosen on the synthetic bag):
+  the PlusLiga dev clip trusts 282 of 300 frames with it, 0 with ``network-volleyball``
+  (which still calibrates the synthetic ``bags/volleyball_synthetic``, where ``classical``
+  trusts none);
+- basketball and ice hockey, ``classical``: their lines are often darker than the surface
+  (``classical-indoor`` and their networks find those: the basketball dev clip's navy lines
+  on light wood), but no detector calibrates a dev frame of either yet."""
+
+
+DEFAULT = "default"
+"""The detector name that stands for the sport's :func:`default_detector`."""
 
 
 def default_detector(sport: str) -> str:
     """The sport's default marking detector (:data:`DEFAULT_DETECTOR`; ``classical`` for a
     sport not listed)."""
     return DEFAULT_DETECTOR.get(sport, "classical")
+
+
+def resolve_detector(name: str | None, sport: str) -> str | None:
+    """``name``, or the sport's default detector for ``"default"`` (None stays None)."""
+    return default_detector(sport) if name == DEFAULT else name
 
 
 def load_detector(name: str = "classical", **kwargs: object) -> MarkingDetector:
