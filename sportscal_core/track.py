@@ -80,9 +80,9 @@ class TrackerConfig:
     """A stream is anchored (:meth:`TrustRules.judge_tracked`) for this many frames after a
     pose trusted on full confidence (0: never; tracked poses then need full confidence)."""
     search_known_center: bool = True
-    """After a full relocalisation found nothing trusted, search at the fixed centre of the
-    camera trusted last as well, as a mount (:meth:`Calibrator.at_center`), with the
-    fallback and the line hypotheses (:meth:`Tracker.searches`): a cut back to a steep main
+    """In a lost stretch, search in turn at the fixed centre of the camera trusted last as
+    well, as a mount (:meth:`Calibrator.at_center`), with the fallback and the line
+    hypotheses (:meth:`Tracker._searches`): a cut back to a steep main
     camera whose view the free search misses (Japan qualifier dev clip, ``bench footage``:
     48.7 -> 65.4 % trusted). The main database alone there lost a held-out 16 m camera clip
     for long stretches (98.0 -> 57.4 % trusted, 2026-12-22): its fallback at the centre is
@@ -249,14 +249,14 @@ class Tracker:
         """The searches (:data:`~sportscal_core.pipeline.SEARCHES`) of this frame's
         relocalisation: (free ones, ones at the known centre).
 
-        The first frame after a trusted one searches freely with all of them. While that
-        finds nothing (a close-up, the crowd, a replay, a view the free search misses), each
-        frame searches the main database and one more search in turn: the known centre's
-        database and fallback, its line hypotheses, the free fallback, the free line
-        hypotheses (those there are; the known centre: ``search_known_center``, a camera
-        trusted last with a fixed centre, and no mount). So no frame runs more than three
-        searches (the full search with the known centre's took 100-150 ms on the Japan
-        qualifier dev clip, a frame of the turns at most 65 ms), and ``hurry`` (frames
+        The first frame after a trusted one searches freely with the database and the
+        fallback. While nothing is found (a close-up, the crowd, a replay, a view the free
+        search misses), each frame searches the main database and one more search in turn:
+        the free line hypotheses, the known centre's database and fallback, its line
+        hypotheses, the free fallback (those there are; the known centre:
+        ``search_known_center``, a camera trusted last with a fixed centre, and no mount).
+        So no frame runs more than three searches (everything at once took 100-150 ms on the
+        Japan qualifier dev clip, a frame of the turns at most 71 ms), and ``hurry`` (frames
         waiting) skips the turn: the main database only, the next frame takes the turn."""
         cal = self.calibrator
         own = cal.searches()

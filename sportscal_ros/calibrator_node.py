@@ -2,7 +2,8 @@
 
 Subscribes ``edges`` (sensor_msgs/Image mono8, keep-last ``input_queue_depth`` (4),
 best-effort). Every frame is calibrated by ``sportscal_core.track.Tracker`` (refined from the
-previous frame, relocalised by database retrieval when that fails; ``tracking: false``: ``Calibrator.calibrate`` every frame).
+previous frame, relocalised by database retrieval when that fails; ``tracking: false``:
+``Calibrator.calibrate`` every frame).
 For every frame it processes it publishes, reliable depth 10, with the edge image's stamp:
 
 * ``calibration_status`` (diagnostic_msgs/DiagnosticArray): one status per processed frame,
@@ -298,10 +299,12 @@ class CalibratorNode(Node):
             self.tracker.reset()  # time went backwards (a replayed bag): a new sequence
         self._last_stamp = stamp
         try:
-            hurry = 0 < self.hurry_wait_ms < waited_ms
-            self.hurried += hurry
-            est = self.tracker.update(edges, hurry=hurry) if self.tracker is not None \
-                else self.calibrator.calibrate(edges)
+            if self.tracker is not None:
+                hurry = 0 < self.hurry_wait_ms < waited_ms
+                self.hurried += hurry
+                est = self.tracker.update(edges, hurry=hurry)
+            else:
+                est = self.calibrator.calibrate(edges)
         except ValueError as exc:  # e.g. another aspect ratio than the database
             self._skip("bad_edges", str(exc))
             return

@@ -14,7 +14,7 @@ from pathlib import Path
 import numpy as np
 
 __all__ = ["INPUT_QOS", "OUTPUT_QOS", "input_qos", "StartupError", "FrameStats", "declare",
-           "run_node",           "classify_image_error", "publish_node_status", "diagnostics_timer"]
+           "run_node", "classify_image_error", "publish_node_status", "diagnostics_timer"]
 
 
 class StartupError(RuntimeError):

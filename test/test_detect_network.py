@@ -221,10 +221,23 @@ def test_threshold_recorded_with_the_weights_is_the_default(tmp_path):
     assert NetworkDetector(weights=DEFAULT_WEIGHTS).threshold == pytest.approx(0.5)
 
 
-def test_bundled_volleyball_detector():
+@pytest.mark.parametrize("sport", ["volleyball", "basketball", "ice_hockey", "tennis"])
+def test_bundled_sport_detectors(sport):
     from sportscal_core.detect import load_detector
 
-    det = load_detector("network-volleyball")
-    assert det.path == DEFAULT_WEIGHTS.with_name("detector_volleyball.pt")
-    assert det.meta["sport"] == "volleyball" and det.threshold == pytest.approx(0.3)
+    det = load_detector(f"network-{sport}")
+    assert det.path == DEFAULT_WEIGHTS.with_name(f"detector_{sport}.pt")
+    assert det.meta["sport"] == sport and det.threshold == pytest.approx(0.3)
     assert det.path.stat().st_size < 20_000_000
+
+
+def test_the_tennis_default_detector_finds_a_clay_courts_lines():
+    """``network-tennis``, tennis's default: the white lines of a clay court painted by
+    ``test_detect_surfaces`` (not the training generator)."""
+    from test_detect_surfaces import SURFACES, scores, tennis_frame
+
+    from sportscal_core.detect import default_detector, load_detector
+    assert default_detector("tennis") == "network-tennis"
+    img, truth, _ = tennis_frame(*SURFACES["clay"])
+    p, r = scores(load_detector("network-tennis").detect(img).edges, truth)
+    assert p >= 0.8 and r >= 0.8, f"precision {p:.2f} recall {r:.2f}"

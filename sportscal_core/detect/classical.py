@@ -23,9 +23,7 @@ size, pixel-aligned):
    Mono input: candidates are smooth (low local standard deviation: the crowd is textured) and
    within an intensity band around the lower half's histogram peak, reaching down to
    ``mono_shadow`` times it; the rest is the same.
-2. **Markings**.  Painted lines are white: bright in all three channels (on a light surface,
-   ``dark_surface_whiteness``, also dark: the same ridge test with the signs turned, and
-   only occluders wider than a line, since coloured paint is no surface colour either).  The "whiteness"
+2. **Markings**.  Painted lines are white: bright in all three channels.  The "whiteness"
    ``min(B, G, R)`` (= V (1 - S) of HSV) is high on lines and low on grass, yellow/red/blue
    shirts and green boards (mono input: the intensity).  A line of width ``w < 2 tau`` is a
    *ridge* of whiteness: brighter than both pixels ``tau`` away across it.  For each of four
@@ -45,6 +43,9 @@ size, pixel-aligned):
    that are too short or hold too few strong pixels (balls, specks) are dropped, and so are
    short compact ones (not line-like: watermark logos, letters painted on a court, player
    fragments, goal-net patches).
+   On a light surface (``dark_surface_whiteness``: white ice, a light wooden floor) the same
+   ridge test also runs with its signs turned, for markings darker than the surface, and
+   only occluders wider than a line are cut out (coloured paint is no surface colour either).
 
 Width prior: lines (12 cm) appear about 2..8 px wide at 1280x720; ``tau`` is chosen from
 ``max_line_width_px`` (at 1280 px width) scaled to the working resolution.
