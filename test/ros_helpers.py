@@ -138,8 +138,12 @@ class RosProbe:
         return bool(predicate())
 
     def close(self):
+        """Stop spinning, then destroy the node and shut the context down. The spin thread is
+        joined first: left spinning on a shut-down context it once held the GIL in a tight
+        loop and starved the test's own ``Popen.wait`` for minutes."""
         import rclpy
         self.executor.shutdown(timeout_sec=1.0)
+        self._thread.join(timeout=10.0)
         self.node.destroy_node()
         rclpy.try_shutdown(context=self.context)
 
