@@ -302,6 +302,28 @@ def test_synthetic_lines_found_board_and_player_rejected(detector, synthetic):
     assert surface[paint >= 128].mean() > 0.97  # lines are inside the surface
 
 
+@pytest.mark.parametrize("size", [(640, 360), (1280, 720)])
+def test_frame_edge_padding_is_no_marking(detector, synthetic, size):
+    """An encoder's padding at the frame's edges (a tinted band of rows above a dark last row,
+    as in the Japan qualifier dev clip at 640x360; a dark first column) lights no marking
+    along the edge, and the painted lines are still found."""
+    img, paint, *_ = synthetic
+    w, h = size
+    img = cv2.resize(img, size, interpolation=cv2.INTER_AREA)
+    paint = cv2.resize(paint, size, interpolation=cv2.INTER_AREA)
+    band = max(2, h // 120)
+    img[h - 1 - band : h - 1] = np.clip(img[h - 1 - band : h - 1].astype(int) + (14, 10, 4),
+                                        0, 255)
+    img[h - 1] = img[h - 1] // 5
+    img[:, 0] = img[:, 0] // 5
+    d = detector.detect(img)
+    found = d.edges >= 128
+    assert found[h - 3 * band :].sum(axis=1).max() < 0.05 * w, "bottom padding lit as a line"
+    assert found[:, : 3 * band].sum(axis=0).max() < 0.05 * h, "left padding lit as a line"
+    p, r, _ = marking_scores(d.edges, paint)
+    assert r > 0.75 and p > 0.85, (p, r)
+
+
 @pytest.mark.parametrize("perm", [(1, 0, 2), (2, 0, 1)])
 def test_surface_colour_is_estimated_per_frame(detector, synthetic, perm):
     """A blue (hard court) or red (clay) surface: same frame, channels permuted."""

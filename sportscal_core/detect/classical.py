@@ -121,6 +121,13 @@ class ClassicalParams:
     long_px: float = 120.0
     """Pieces at least this long (bounding-box diagonal, px at 1280 width) are kept whatever
     their shape (a whole centre circle, a penalty box corner)."""
+    frame_border_px: float = 2.0
+    """No ridge test reaches this close to the frame's edge (px at 1280 width): encoders pad
+    a frame whose height is no multiple of 16 (360, 1080 rows) and capture leaves dark or
+    tinted rows and columns at its edges, which the test takes for a line along the edge.
+    On the Japan qualifier dev clip (640x360) a tinted 3-row band above a dark last row lit a
+    full-width line on every frame, which the searches fitted as the near touchline: its
+    first 300 frames went from 83.7 to 97.0 % trusted (99.7 % with 6 px)."""
 
 
 def _odd(n: float) -> int:
@@ -155,6 +162,15 @@ def _elongation(lab: np.ndarray, n: int, which: np.ndarray) -> np.ndarray:
     half_tr, det = (cxx + cyy) / 2, np.sqrt(((cxx - cyy) / 2) ** 2 + cxy ** 2)
     ratio = np.sqrt((half_tr + det) / np.maximum(half_tr - det, 1e-9))
     return np.where(which, ratio, 0.0)
+
+
+def _clear_frame_border(ridge: np.ndarray, r0: int, frame_h: int, reach: int) -> None:
+    """Zero the ridge response of a band of rows ``r0..`` of a ``frame_h``-row frame within
+    ``reach`` px of the frame's edges (in place)."""
+    ridge[:, :reach] = 0
+    ridge[:, ridge.shape[1] - reach:] = 0
+    ridge[: max(0, reach - r0)] = 0
+    ridge[max(0, frame_h - reach - r0):] = 0
 
 
 def _upsample(img: np.ndarray, k: int, size: tuple[int, int]) -> np.ndarray:
@@ -378,6 +394,7 @@ class ClassicalDetector:
             cv2.max(inner, cv2.min(cv2.subtract(c, a), cv2.subtract(c, bb)), dst=inner)
             if dark:  # narrower than 2 tau and darker than both sides
                 cv2.max(inner, cv2.min(cv2.subtract(a, c), cv2.subtract(bb, c)), dst=inner)
+        _clear_frame_border(ridge, r0, wh, tau + int(np.ceil(p.frame_border_px * s)))
         strong = cv2.compare(ridge, thr, cv2.CMP_GT)
         weak = cv2.compare(ridge, cv2.multiply(thr, p.hysteresis, dtype=cv2.CV_8U), cv2.CMP_GT)
         # ---- occluders: thick white blobs (an opening wider than any line) and pixels that are
