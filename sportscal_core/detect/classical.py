@@ -121,13 +121,18 @@ class ClassicalParams:
     long_px: float = 120.0
     """Pieces at least this long (bounding-box diagonal, px at 1280 width) are kept whatever
     their shape (a whole centre circle, a penalty box corner)."""
-    frame_border_px: float = 2.0
-    """No ridge test reaches this close to the frame's edge (px at 1280 width): encoders pad
-    a frame whose height is no multiple of 16 (360, 1080 rows) and capture leaves dark or
-    tinted rows and columns at its edges, which the test takes for a line along the edge.
-    On the Japan qualifier dev clip (640x360) a tinted 3-row band above a dark last row lit a
-    full-width line on every frame, which the searches fitted as the near touchline: its
-    first 300 frames went from 83.7 to 97.0 % trusted (99.7 % with 6 px)."""
+    frame_border_px: float = 4.0
+    """Rows and columns this close to the frame's edge (px at 1280 width, beyond the ridge
+    test's reach) hold no marking that runs along the edge: where one of them is lit over
+    ``frame_border_share`` of its length, it is cleared. Encoders pad a frame whose height is
+    no multiple of 16 (360, 1080 rows) and capture leaves dark or tinted rows and columns at
+    its edges, which the ridge test takes for a line along the edge; markings crossing the
+    edge light a few px of such a row and are kept. On the Japan qualifier dev clip (640x360)
+    a tinted 3-row band above a dark last row lit a full-width line on every frame, which
+    the searches fitted as the near touchline."""
+    frame_border_share: float = 0.3
+    """See ``frame_border_px``."""
+
 
 
 def _odd(n: float) -> int:
@@ -164,13 +169,20 @@ def _elongation(lab: np.ndarray, n: int, which: np.ndarray) -> np.ndarray:
     return np.where(which, ratio, 0.0)
 
 
-def _clear_frame_border(ridge: np.ndarray, r0: int, frame_h: int, reach: int) -> None:
-    """Zero the ridge response of a band of rows ``r0..`` of a ``frame_h``-row frame within
-    ``reach`` px of the frame's edges (in place)."""
-    ridge[:, :reach] = 0
-    ridge[:, ridge.shape[1] - reach:] = 0
-    ridge[: max(0, reach - r0)] = 0
-    ridge[max(0, frame_h - reach - r0):] = 0
+def _clear_edge_lines(mask: np.ndarray, r0: int, frame_h: int, reach: int,
+                      share: float) -> None:
+    """Zero the rows and columns of a marking mask (rows ``r0..`` of a ``frame_h``-row frame)
+    within ``reach`` px of the frame's edges that are lit over ``share`` of their length
+    (in place)."""
+    h, w = mask.shape
+    rows = [r for r in (*range(reach - r0), *range(frame_h - reach - r0, h)) if 0 <= r < h]
+    cols = [*range(min(reach, w)), *range(max(0, w - reach), w)]
+    for r in rows:
+        if cv2.countNonZero(mask[r]) > share * w:
+            mask[r] = 0
+    for c in cols:
+        if cv2.countNonZero(mask[:, c]) > share * h:
+            mask[:, c] = 0
 
 
 def _upsample(img: np.ndarray, k: int, size: tuple[int, int]) -> np.ndarray:
@@ -394,9 +406,10 @@ class ClassicalDetector:
             cv2.max(inner, cv2.min(cv2.subtract(c, a), cv2.subtract(c, bb)), dst=inner)
             if dark:  # narrower than 2 tau and darker than both sides
                 cv2.max(inner, cv2.min(cv2.subtract(a, c), cv2.subtract(bb, c)), dst=inner)
-        _clear_frame_border(ridge, r0, wh, tau + int(np.ceil(p.frame_border_px * s)))
         strong = cv2.compare(ridge, thr, cv2.CMP_GT)
         weak = cv2.compare(ridge, cv2.multiply(thr, p.hysteresis, dtype=cv2.CV_8U), cv2.CMP_GT)
+        _clear_edge_lines(weak, r0, wh, tau + int(np.ceil(p.frame_border_px * s)),
+                          p.frame_border_share)
         # ---- occluders: thick white blobs (an opening wider than any line) and pixels that are
         # neither grass-coloured nor white (players, shorts, boots); line pixels near them are
         # not markings (white socks, shirt trims, numbers)
