@@ -52,6 +52,9 @@ def test_manifest_is_valid_and_holds_a_third_out():
     ({"split": "train"}, "split must be"),
     ({"colour": "red"}, "unknown key"),
     ({"sport": ""}, "missing sport"),
+    ({"shots": [[0, "main"], [0, "close_up"]]}, "first frames increasing"),
+    ({"shots": [[0, "main"], ["x", "close_up"]]}, "shots must be"),
+    ({"path": "a.jpg", "shots": [[0, "main"]]}, "shots are for clips"),
 ])
 def test_bad_manifest_entries_are_refused(tmp_path, bad, match):
     entry = {"id": "x", "repo": "a/b", "commit": "0" * 40, "path": "v.mp4", "sport": "soccer",
@@ -61,6 +64,26 @@ def test_bad_manifest_entries_are_refused(tmp_path, bad, match):
     path.write_text(yaml.safe_dump({"sources": [entry]}))
     with pytest.raises(ValueError, match=match):
         load_manifest(path)
+
+
+def test_shots_give_each_frame_its_camera():
+    src = Source("x", "a/b", "0" * 40, "v.mp4", "soccer", "main", "grass", "none", "dev",
+                 shots=((0, "main"), (480, "close_up"), (586, "main")))
+    assert [src.camera_of(f) for f in (0, 479, 480, 585, 586, 10_000)] == \
+        ["main", "main", "close_up", "close_up", "main", "main"]
+    assert dataclasses.replace(src, shots=None).camera_of(500) == "main"
+    japan = next(s for s in load_manifest() if s.id == "soccer_japan_qualifier")
+    assert japan.camera_of(500) == "close_up"
+
+
+def test_bench_footage_counts_each_camera_of_a_clip():
+    from sportscal_core.bench.footage import FrameResult, summarise
+    rows = [FrameResult(f"c#{i}", i < 8, "tracking", "", 0.7, 1.0, 1.0, support=0.5,
+                        camera="main" if i < 10 else "close_up") for i in range(14)]
+    lines = summarise("c", rows, 0.2)
+    assert "  camera main: 10 frames, trusted 8 (80.0 %)" in lines
+    assert "  camera close_up: 4 frames, trusted 0 (0.0 %)" in lines
+    assert not any("camera" in x for x in summarise("c", rows[:10], 0.2))
 
 
 def _git(repo: Path, *args: str) -> str:

@@ -9,6 +9,9 @@ reason, detector and calibrator ms, and for trusted poses:
 * the image check (``image_support``: the share of template points on a thin bright ridge of
   the frame itself, found without the detector): the share of trusted poses whose support is
   at least ``--min-support``;
+* per camera kind, where the frames have more than one (a clip's ``shots`` in the manifest,
+  by eye: main camera, close-ups, replays): frames and trusted share (close-ups, crowd and
+  replay shots must have none);
 * where the source has labelled keypoints, IoU_part against the labels' homography: the share
   of frames right (>= 0.95 by default), the trusted wrong (< 0.8) and the mean.
 
@@ -51,6 +54,8 @@ MIN_SUPPORT = 0.2
 score a median of 0.54 (5th percentile 0.23), the same poses moved 2 m a median of 0.05 (95th
 percentile 0.14)."""
 SHEET_TILES = 24
+UNLABELLED = "unlabelled"
+"""Camera kind of a source given as a path (the manifest's sources name theirs)."""
 
 
 @dataclass
@@ -71,6 +76,8 @@ class FrameResult:
     """The camera position the estimate names."""
     true_position: str | None = None
     """The prior's position nearest the labels' camera (a PTZ fit of their homography)."""
+    camera: str = ""
+    """The camera kind of the frame's shot (the manifest's ``shots`` or ``camera``)."""
 
 
 @dataclass
@@ -84,6 +91,8 @@ class BenchSource:
     """``dev`` or ``held_out`` of the i-th still (a clip: of index 0)."""
     frames: tuple[int, int, int] | None = None
     labels: Path | None = None
+    camera_of: Callable[[int], str] = lambda frame: UNLABELLED
+    """The camera kind of a clip's frame number (a still's: of 0)."""
     results: list[FrameResult] = field(default_factory=list)
 
 
@@ -121,7 +130,7 @@ def _resolve(args: argparse.Namespace) -> list[BenchSource]:
                                             "`sportscal footage fetch`")
                 continue
             out.append(BenchSource(s.id, path, s.sport, s.frame_split, s.frames,
-                                   folder / "labels" if s.labels else None))
+                                   folder / "labels" if s.labels else None, s.camera_of))
         else:
             path = Path(spec)
             if not path.exists():
@@ -181,12 +190,14 @@ def _run_source(src: BenchSource, cal, args: argparse.Namespace, split: str) -> 
             est = (tracker.update(det.edges, fr.image) if tracker
                    else cal.check_image(cal.calibrate(det.edges), fr.image))
         except ValueError as exc:
-            results.append(FrameResult(fr.name, False, "refused", str(exc), 0.0, 0.0, 0.0))
+            results.append(FrameResult(fr.name, False, "refused", str(exc), 0.0, 0.0, 0.0,
+                                       camera=src.camera_of(fr.index)))
             continue
         t2 = time.perf_counter()
         r = FrameResult(fr.name, est.ok, est.state if tracker else "single", est.reason,
                         est.confidence, 1e3 * (t1 - t0), 1e3 * (t2 - t1), position=est.position,
-                        true_position=_labels_position(cal, fr))
+                        true_position=_labels_position(cal, fr),
+                        camera=src.camera_of(fr.index))
         if est.ok:
             r.support = frame_support(fr.image, est.homography, template)
         if fr.truth is not None and est.homography is not None:
@@ -248,6 +259,12 @@ def summarise(name: str, results: list[FrameResult], min_support: float) -> list
     if ok:
         lines.append(f"  image check: {100 * np.mean(sup >= min_support):.1f} % of trusted "
                      f"poses pass (support >= {min_support}; median {np.median(sup):.2f})")
+    cameras = Counter(r.camera for r in results)
+    if len(cameras) > 1:
+        for camera, count in cameras.most_common():
+            trusted = sum(r.ok for r in results if r.camera == camera)
+            lines.append(f"  camera {camera}: {count} frames, trusted {trusted} "
+                         f"({100 * trusted / count:.1f} %)")
     labelled = [r for r in results if r.iou is not None]
     if labelled:
         iou = np.array([r.iou for r in labelled])

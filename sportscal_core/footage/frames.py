@@ -46,7 +46,7 @@ def read_frames(path: Path, frame_range: tuple[int, int, int] | None = None,
                 if not ok:
                     break
                 if (index - start) % step == 0:
-                    yield SourceFrame(f"{path.name}#{index}", frame, None)
+                    yield SourceFrame(f"{path.name}#{index}", frame, None, index)
         finally:
             cap.release()
         return

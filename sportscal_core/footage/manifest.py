@@ -52,6 +52,10 @@ class Source:
     """Folder of Eagle keypoint labels (``<stem>.txt`` per image), if the source has them."""
     frames: tuple[int, int, int] | None = None
     """Video only: ``(start, stop, step)`` frame range used (None: every frame)."""
+    shots: tuple[tuple[int, str], ...] | None = None
+    """Video only: the clip's shots by eye, ``(first frame, camera)`` each in frame order (a
+    shot lasts to the next one's first frame; the camera as :attr:`camera`, or
+    ``close_up``, ``crowd``, ``replay``, ``graphics``). None: one shot of :attr:`camera`."""
     notes: str = ""
 
     @property
@@ -62,6 +66,14 @@ class Source:
     def is_folder(self) -> bool:
         """A folder or a glob: several stills, materialised into one folder."""
         return Path(self.path).suffix == "" or any(c in self.path for c in "*?[")
+
+    def camera_of(self, frame: int) -> str:
+        """The camera of a clip's ``frame`` (its shot's; :attr:`camera` without shots)."""
+        if not self.shots:
+            return self.camera
+        starts = [first for first, _ in self.shots]
+        at = int(np.searchsorted(starts, frame, side="right")) - 1
+        return self.shots[max(at, 0)][1]
 
     def frame_split(self, index: int) -> str:
         """``dev`` or ``held_out`` of the ``index``-th still of this source."""
@@ -79,6 +91,8 @@ class SourceFrame:
     """BGR uint8 (h, w, 3)."""
     truth: np.ndarray | None
     """H_field_to_image (3, 3) from labels, if the source has them."""
+    index: int = 0
+    """A clip's frame number (0 for a still)."""
 
 
 def _natural_key(name: str) -> list:
@@ -109,9 +123,20 @@ def _source(entry: object, where: str) -> Source:
                 and all(isinstance(v, int) and v >= 0 for v in frames) and frames[2] > 0):
             raise ValueError(f"{where}: frames must be [start, stop, step] (ints, step > 0)")
         entry = {**entry, "frames": tuple(frames)}
+    shots = entry.get("shots")
+    if shots is not None:
+        if not (isinstance(shots, list) and shots
+                and all(isinstance(v, list) and len(v) == 2 and isinstance(v[0], int)
+                        and v[0] >= 0 and isinstance(v[1], str) and v[1] for v in shots)
+                and all(a[0] < b[0] for a, b in zip(shots, shots[1:]))):
+            raise ValueError(f"{where}: shots must be [first frame, camera] pairs, first "
+                             "frames increasing")
+        entry = {**entry, "shots": tuple((int(a), str(b)) for a, b in shots)}
     src = Source(**{k: (str(v) if k in _FIELDS else v) for k, v in entry.items()})
     if src.split == "thirds" and not src.is_folder:
         raise ValueError(f"{where}: split 'thirds' is for folders of stills")
+    if src.shots is not None and not src.is_video:
+        raise ValueError(f"{where}: shots are for clips")
     return src
 
 

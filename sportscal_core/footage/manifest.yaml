@@ -32,8 +32,10 @@ sources:
     surface: grass (striped)
     licence: not stated
     split: dev
-    notes: 2022 World Cup Asian qualifier, 640x360 30 fps, 711 frames, main camera, score bug
-      and broadcaster watermark.
+    shots: [[0, main], [480, close_up], [586, main]]
+    notes: 2022 World Cup Asian qualifier, 640x360 30 fps, 661 frames, main camera, score bug
+      and broadcaster watermark; a close-up of a player (frames 480-585, cuts found by a
+      histogram jump and checked by eye).
   - id: soccer_bundesliga_08fd33
     repo: PranjalSrivastava361/Football_analysis_system
     commit: 3b22212772c6191056de3d3e64bcbb90f5b64066
