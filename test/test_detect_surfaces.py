@@ -156,3 +156,23 @@ def test_a_score_bug_yields_no_marking():
     assert not (box[near_line < 128] >= 128).any()
     p, r = scores(edges, truth)
     assert p >= 0.9 and r >= 0.8, f"precision {p:.2f} recall {r:.2f}"
+
+
+@pytest.mark.parametrize("font", [cv2.FONT_HERSHEY_SIMPLEX, cv2.FONT_HERSHEY_DUPLEX])
+def test_a_watermark_over_the_grass_yields_no_marking(font):
+    """A broadcaster's caption written straight over the pitch (white lettering, no box), as
+    the Japan qualifier dev clip's watermark on its steep shots: no marking on it."""
+    img, truth, _ = soccer_frame_with_graphics()
+    text = "2022 FIFA QUALIFIER  LIVE 0:19"
+    (w, h), _ = cv2.getTextSize(text, font, 1.1, 2)
+    x0, y0 = 1230 - w, 330
+    assert (render_surface_mask(PTZCamera(2600.0, np.radians(-12.0), np.radians(-12.0),
+                                          np.array([52.4, -45.0, 17.0]), SIZE).homography,
+                                load_template("soccer"), SIZE)[y0 - h:y0, x0:x0 + w] >= 128).all()
+    cv2.putText(img, text, (x0, y0), font, 1.1, (240, 240, 240), 2)
+    edges = ClassicalDetector().detect(img).edges
+    near_line = cv2.dilate(truth, np.ones((9, 9), np.uint8))
+    box = (slice(y0 - h - 4, y0 + 8), slice(x0 - 4, x0 + w + 4))
+    assert not ((edges[box] >= 128) & (near_line[box] < 128)).any()
+    p, r = scores(edges, truth)
+    assert p >= 0.9 and r >= 0.8, f"precision {p:.2f} recall {r:.2f}"

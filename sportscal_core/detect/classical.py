@@ -132,6 +132,15 @@ class ClassicalParams:
     the searches fitted as the near touchline."""
     frame_border_share: float = 0.3
     """See ``frame_border_px``."""
+    lettering_holes: int = 4
+    """Where this many holes of at most ``lettering_hole_px`` across lie close together in
+    the marking mask, that region is lettering, not markings, and is cut out (a line through
+    it loses only that stretch): a broadcaster's watermark or a caption over the pitch (the
+    Japan qualifier dev clip's "2022 FIFA ..." watermark on its steep shots: 14 such holes),
+    a logo, a goal net's mesh. Markings enclose few holes, and large ones (a penalty area,
+    a service box, the centre circle)."""
+    lettering_hole_px: float = 24.0
+    """Largest hole of lettering, px at 1280 width (letters' counters and gaps)."""
 
 
 
@@ -167,6 +176,30 @@ def _elongation(lab: np.ndarray, n: int, which: np.ndarray) -> np.ndarray:
     half_tr, det = (cxx + cyy) / 2, np.sqrt(((cxx - cyy) / 2) ** 2 + cxy ** 2)
     ratio = np.sqrt((half_tr + det) / np.maximum(half_tr - det, 1e-9))
     return np.where(which, ratio, 0.0)
+
+
+def _lettering(mask: np.ndarray, hole_px: float, min_holes: int) -> np.ndarray | None:
+    """uint8 {0, 255} mask of the lettering on a marking mask, or None without any: the
+    regions where at least ``min_holes`` holes of at most ``hole_px`` across lie within
+    ``hole_px`` of one another (the counters of letters and digits), each hole's box grown
+    by ``hole_px``."""
+    contours, hierarchy = cv2.findContours(mask, cv2.RETR_CCOMP, cv2.CHAIN_APPROX_SIMPLE)
+    if hierarchy is None:
+        return None
+    boxes = [cv2.boundingRect(c) for c, (_, _, _, parent) in zip(contours, hierarchy[0])
+             if parent >= 0 and cv2.contourArea(c) <= hole_px * hole_px]
+    if len(boxes) < min_holes:
+        return None
+    holes = np.zeros_like(mask)
+    for x, y, w, h in boxes:
+        holes[y : y + h, x : x + w] = 255
+    reach = max(1, int(round(hole_px)))
+    grown = cv2.dilate(holes, np.ones((2 * reach + 1, 2 * reach + 1), np.uint8))
+    n, lab = cv2.connectedComponents(grown, connectivity=8)
+    centres = np.array([(y + h // 2, x + w // 2) for x, y, w, h in boxes])
+    many = np.bincount(lab[centres[:, 0], centres[:, 1]], minlength=n) >= min_holes
+    many[0] = False
+    return (many[lab].astype(np.uint8) * np.uint8(255)) if many.any() else None
 
 
 def _clear_edge_lines(mask: np.ndarray, r0: int, frame_h: int, reach: int,
@@ -433,6 +466,9 @@ class ClassicalDetector:
         occ = cv2.dilate(occ, np.ones((2 * eo + 1, 2 * eo + 1), np.uint8))
         inside = cv2.bitwise_and(inside, cv2.bitwise_not(occ))
         weak = cv2.bitwise_and(weak, inside)
+        letters = _lettering(weak, p.lettering_hole_px * s, p.lettering_holes)
+        if letters is not None:
+            weak = cv2.bitwise_and(weak, cv2.bitwise_not(letters))
         # ---- hysteresis: pieces of the weak mask that are long enough and hold enough strong
         # pixels; specks, short pieces (balls, boots) and weak-only noise are dropped
         ltype = cv2.CV_16U if bh * ww < 4 * 65535 else cv2.CV_32S  # <= N/4 8-connected pieces
