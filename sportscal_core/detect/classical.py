@@ -42,7 +42,9 @@ size, pixel-aligned):
    much darker than the grass), which removes white socks and shirt trims.  Connected pieces
    that are too short or hold too few strong pixels (balls, specks) are dropped, and so are
    short compact ones (not line-like: watermark logos, letters painted on a court, player
-   fragments, goal-net patches).
+   fragments, goal-net patches). Lettering (small holes close together: a watermark or a
+   caption written over the pitch) is cut out first, and a row or column at the frame's edge
+   lit over most of its length (an encoder's padding) is cleared.
    On a light surface (``dark_surface_whiteness``: white ice, a light wooden floor) the same
    ridge test also runs with its signs turned, for markings darker than the surface, and
    only occluders wider than a line are cut out (coloured paint is no surface colour either).

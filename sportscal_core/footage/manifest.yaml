@@ -55,8 +55,10 @@ sources:
     surface: grass (striped)
     licence: GPL-3.0 (repository)
     split: held_out
-    notes: Premier League, 1280x574 24.5 fps, 369 frames; main camera, a player close-up,
-      a goal-mouth view.
+    shots: [[0, main], [157, close_up], [208, close_up], [256, main]]
+    notes: Premier League, 1280x574 24.5 fps, 369 frames; main camera, a player close-up
+      (157-207), a tight low camera on a player at the touchline (208-255), the main camera
+      on a goal mouth (cuts by a histogram jump, camera kinds by eye on one frame a shot).
   - id: soccer_still_champions_league
     repo: mradovic38/football_analysis
     commit: 1aaac243cc41924f80c0fc904cb0f1ce8c9ecc7d
@@ -97,7 +99,9 @@ sources:
     surface: blue hard (green surround)
     licence: not stated
     split: held_out
-    notes: US Open, 640x360 29.97 fps, 2687 frames (every 4th used); ends on a graphics wipe.
+    shots: [[0, main], [2335, close_up], [2387, graphics]]
+    notes: US Open, 640x360 29.97 fps, 2687 frames (every 4th used); a close-up of the winner
+      (2335-2386), then a "#USOpen" end card.
   - id: basketball_still_bulls
     repo: stephanj/basketballVideoAnalysis
     commit: 0fe58a3f45c5dd3d356a342b87cc0e70247bf893
@@ -210,7 +214,8 @@ sources:
     surface: blue hard (green surround)
     licence: not stated
     split: held_out
-    notes: US Open 2021 final, 1280x720, 87 frames.
+    shots: [[0, main], [86, graphics]]
+    notes: US Open 2021 final, 1280x720, 87 frames, the last one black.
   - id: tennis_roland_garros_stills
     repo: abdullahtarek/tennis_analysis
     commit: d557527793820f1e6b06872256824255facd47fd
