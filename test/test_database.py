@@ -179,7 +179,7 @@ def keep_threads():
     torch.set_num_threads(before)
 
 
-def test_build_db_cli(tmp_path, capsys, keep_threads):
+def test_build_db_cli(tmp_path, capsys):
     out = tmp_path / "hog.npz"
     rc = main(["build-db", "--sport", "soccer", "--prior", "worldcup", "--size", "64",
                "--feature", "hog", "--out", str(out), "--seed", "0", "--quiet"])

@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -14,6 +15,7 @@ from sportscal_core.features import (DEFAULT_FEATURE, EdgeFeature, HogFeature, S
                                      SiameseFeature, bundled_projection, bundled_weights,
                                      fit_pca, load_feature, load_pca, load_siamese, save_pca,
                                      save_siamese)
+from sportscal_core.features.siamese_net import images_to_tensor, siamese_feature, to_branch
 from sportscal_core.features.training import (PairSampler, TrainConfig, augment_edges,
                                               checkpoint_path, contrastive_loss, similar,
                                               train_siamese)
@@ -77,7 +79,7 @@ def test_architecture_matches_paper():
 
 def test_siamese_feature_protocol_and_any_input_size(template, prior):
     torch.manual_seed(1)
-    f = SiameseFeature(SiameseBranch())
+    f = siamese_feature(SiameseBranch())
     assert isinstance(f, EdgeFeature)
     cam = prior.sample(1, seed=0)
     big = render_edges(cam.homographies((1280, 720)), template, (1280, 720))  # 4 px lines
@@ -90,6 +92,52 @@ def test_siamese_feature_protocol_and_any_input_size(template, prior):
         f.embed(np.zeros((180, 320), np.float32))
     with pytest.raises(ValueError, match="shape"):
         f.embed(np.zeros((2, 3, 180, 320), np.uint8))
+
+
+@pytest.mark.parametrize("sport", ["soccer", "tennis"])
+def test_numpy_inference_equals_torch_on_real_edges(sport, prior, template):
+    """The numpy forward pass of every bundled network gives torch's features (< 1e-5) on
+    real edges (the classical detector on the bundled WorldCup frame, and its mirror image),
+    rendered and corrupted edges, batches longer than one numpy pass and any input size."""
+    import cv2
+
+    from sportscal_core.detect import load_detector
+    from sportscal_core.features.base import prepare_edges
+    frame = cv2.imread(str(Path(__file__).resolve().parent.parent / "sportscal_core" / "data"
+                           / "worldcup_train_val_16.jpg"))
+    real = load_detector("classical").detect(frame).edges
+    rendered = render_edges(prior.sample(9, seed=4).homographies((1280, 720)), template,
+                            (1280, 720))
+    for im in rendered[::2]:
+        augment_edges(im, np.random.default_rng(1))
+    edges = np.concatenate([real[None], real[None, :, ::-1], rendered])
+    feature = load_feature("deep", sport)
+    assert len(edges) > feature.batch
+    with torch.inference_mode():
+        want = to_branch(feature)(images_to_tensor(prepare_edges(edges, SIZE))).numpy()
+    got = feature.embed(edges)
+    assert got.dtype == np.float32 and np.abs(got - want).max() < 1e-5
+    assert np.abs(feature.embed(real) - want[:1]).max() < 1e-5
+    net = SiameseBranch((3, 5, 7, 9, 11), 12, (160, 96))  # other shapes, random weights
+    x = np.random.default_rng(2).integers(0, 256, (3, 96, 160), dtype=np.uint8)
+    with torch.inference_mode():
+        want = net.eval()(images_to_tensor(x)).numpy()
+    assert np.abs(siamese_feature(net).embed(x) - want).max() < 1e-5
+
+
+def test_siamese_weights_refused_when_they_do_not_fit(tmp_path):
+    net = SiameseBranch()
+    arch = net.architecture()
+    state = siamese_feature(net).state
+    with pytest.raises(ValueError, match="do not fit"):
+        SiameseFeature({**state, "head.bias": np.zeros(3, np.float32)}, arch)
+    with pytest.raises(ValueError, match="do not fit"):
+        SiameseFeature({k: v for k, v in state.items() if k != "head.bias"}, arch)
+    wrong = tmp_path / "wrong.pt"
+    torch.save({"format": "sportscal-siamese-v1", "architecture": {**arch, "kernels": [3] * 5},
+                "state_dict": net.state_dict(), "metadata": {}}, wrong)
+    with pytest.raises(ValueError, match="wrong.pt.*kernels"):
+        load_siamese(wrong)
 
 
 # --------------------------------------------------------------------------- loss
@@ -203,7 +251,7 @@ def test_tiny_training_lowers_loss_and_resumes(tmp_path, prior, template, one_th
     out = tmp_path / "w.pt"
     res = train_siamese(out, cfg, prior, template, progress=False)
     trained = load_siamese(out)
-    after = _val_loss(trained.net, val)
+    after = _val_loss(to_branch(trained), val)
     assert after < before - 0.03, (before, after)
     assert res.steps == 30 and len(res.history) == 3 and math.isfinite(res.final_loss)
     meta = trained.metadata
@@ -221,9 +269,9 @@ def test_tiny_training_lowers_loss_and_resumes(tmp_path, prior, template, one_th
         train_siamese(out2, cfg, prior, template, progress=False, log=interrupt)
     assert checkpoint_path(out2).is_file() and not out2.exists()
     train_siamese(out2, cfg, prior, template, resume=True, progress=False)
-    a, b = load_siamese(out).net.state_dict(), load_siamese(out2).net.state_dict()
+    a, b = load_siamese(out).state, load_siamese(out2).state
     for k in a:
-        torch.testing.assert_close(a[k], b[k], rtol=1e-4, atol=1e-5)
+        np.testing.assert_allclose(a[k], b[k], rtol=1e-4, atol=1e-5)
     other = TrainConfig(**{**cfg.__dict__, "seed": 5})
     with pytest.raises(ValueError, match="another configuration"):
         train_siamese(out2, other, prior, template, resume=True, progress=False)

@@ -280,3 +280,26 @@ def test_bench_commands_run_and_print_figures(database, tmp_path):
     assert total == pytest.approx(stages["total"][0], abs=0.051)  # printed to 0.1 ms
     assert total >= max(stages[k][0] for k in ("observe", "retrieve", "refine"))
     assert total < 10_000, "a 3000-pose database frame should take well under 10 s"
+
+
+_NO_TORCH = """
+import sys
+from sportscal_core.calibrator_setup import CalibratorSetup
+from sportscal_core.database import build_database
+import sportscal_ros.calibrator_node
+build_database("deep", "worldcup", n=64, seed=0, progress=False).save(sys.argv[1])
+cal = CalibratorSetup("soccer", database=sys.argv[1], detector=sys.argv[2] or None,
+                      fallback="none").loaded()
+print("torch" in sys.modules)
+"""
+
+
+@pytest.mark.parametrize("detector", ["", "network"])
+def test_calibrating_edges_never_imports_torch(tmp_path, detector):
+    """The calibrator node's path (the siamese feature included: database build, load and
+    queries) runs without torch (~190 MB); only a network detector brings it in."""
+    out = subprocess.run([sys.executable, "-c", _NO_TORCH, str(tmp_path / "db.npz"), detector],
+                         cwd=Path(__file__).resolve().parent.parent, capture_output=True,
+                         text=True, timeout=300)
+    assert out.returncode == 0, out.stderr
+    assert out.stdout.split() == [str(bool(detector))], out.stdout

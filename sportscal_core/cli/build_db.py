@@ -21,25 +21,19 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
                                  "$SPORTSCAL_CACHE or ~/.cache/sportscal)")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--batch", type=int, default=1024, help="poses rendered per batch")
-    p.add_argument("--threads", type=int, default=1,
-                   help="torch CPU threads for the embedding (default 1: on a busy 2-core "
-                        "machine 2 threads wait on each other and run ~2x slower)")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(run=run)
 
 
 def run(args: argparse.Namespace) -> int:
-    import torch
-
     from ..database import FeatureDatabase, build_database, default_database_path
     from ..features import load_feature
     from ..prior import DEFAULT_PRIOR, load_prior
 
     if args.size < 1:
         raise ValueError("--size must be positive")
-    if args.batch < 1 or args.threads < 1:
-        raise ValueError("--batch and --threads must be positive")
-    torch.set_num_threads(args.threads)
+    if args.batch < 1:
+        raise ValueError("--batch must be positive")
     prior = load_prior(args.prior or DEFAULT_PRIOR.get(args.sport, args.sport))
     if prior.sport != args.sport:
         raise ValueError(f"prior {prior.name!r} is for {prior.sport}, not {args.sport}")

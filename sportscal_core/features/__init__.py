@@ -15,8 +15,7 @@ from typing import Any
 from .base import EdgeFeature, l2_normalise, prepare_edges
 from .hog import HogFeature
 from .pca import PcaFeature, bundled_projection, fit_pca, load_pca, save_pca
-from .siamese import (SiameseBranch, SiameseFeature, bundled_weights, load_siamese,
-                      recorded_file, save_siamese)
+from .siamese import SiameseFeature, bundled_weights, load_siamese, recorded_file
 
 __all__ = ["EdgeFeature", "HogFeature", "PcaFeature", "SiameseBranch", "SiameseFeature",
            "FEATURE_NAMES", "DEFAULT_FEATURE", "DEFAULT_FALLBACK", "default_feature",
@@ -48,6 +47,15 @@ at 19:41)."""
 _BUNDLED = {"deep": (bundled_weights, load_siamese, "siamese weights", "train-features"),
             "hog-pca": (bundled_projection, load_pca, "HOG projection", "fit-pca")}
 """Names of bundled per-sport features: (file of a sport, loader, what it is, command)."""
+
+
+def __getattr__(name: str) -> Any:
+    """The training side of the siamese feature (:mod:`.siamese_net`), imported with torch
+    only when asked for: calibrating needs neither."""
+    if name in ("SiameseBranch", "save_siamese"):
+        from . import siamese_net
+        return getattr(siamese_net, name)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 
 
 def default_feature(sport: str) -> str:

@@ -40,7 +40,8 @@ import torch
 
 from ..camera import REFERENCE_WIDTH_PX, CameraBatch, at_width
 from ..engine import render_edges
-from .siamese import DEFAULT_CHANNELS, INPUT_SIZE, SiameseBranch, images_to_tensor, save_siamese
+from .siamese import DEFAULT_CHANNELS, INPUT_SIZE
+from .siamese_net import SiameseBranch, images_to_tensor, save_siamese
 from ..torch_files import load_torch_dict
 
 __all__ = ["SIMILAR_PAN_DEG", "SIMILAR_TILT_DEG", "SIMILAR_FOCAL_PX", "similar",
