@@ -20,16 +20,53 @@ Bilinear sampling clamps at the border (OpenCV's BORDER_REPLICATE) with exact we
 """
 from __future__ import annotations
 
+import math
+
 import numba as nb
 import numpy as np
+from numba import types
+from numba.extending import overload
 
 _OUTSIDE = np.inf
 """Forward residual stored for template points outside the image (they are not counted)."""
 
 
+def _value(maps, y, x, c):
+    """maps[y, x, c] as a float: a float32 map's value, or a float16 map's stored as its
+    uint16 bits (:func:`half_bits`; exact, so a kept float16 map needs no float32 copy)."""
+    return float(maps[y, x, c])
+
+
+@overload(_value)
+def _value_compiled(maps, y, x, c):
+    if maps.dtype == types.uint16:
+        return lambda maps, y, x, c: _from_half(maps[y, x, c])
+    return lambda maps, y, x, c: np.float64(maps[y, x, c])
+
+
+@nb.njit(cache=True, nogil=True)
+def _from_half(bits):
+    """The float64 value of IEEE half-precision ``bits`` (uint16)."""
+    b = np.int64(bits)
+    sign = -1.0 if b & 0x8000 else 1.0
+    exponent, mantissa = (b >> 10) & 0x1F, b & 0x3FF
+    if exponent == 0:
+        return sign * math.ldexp(float(mantissa), -24)  # zero and subnormals
+    if exponent == 31:
+        return sign * np.inf if mantissa == 0 else np.nan
+    return sign * math.ldexp(float(1024 + mantissa), exponent - 25)
+
+
+def half_bits(maps: np.ndarray) -> np.ndarray:
+    """A map as the kernels read it in half precision: float16 values as uint16 bits (a
+    view of ``maps`` when it is float16 already)."""
+    return np.asarray(maps, dtype=np.float16).view(np.uint16)
+
+
 @nb.njit(cache=True, nogil=True, inline="always")
 def _bilinear(maps, x, y):
-    """(value, d/dx, d/dy) of an (h, w, 3) float32 map at pixel-centre coordinates (x, y)."""
+    """(value, d/dx, d/dy) of an (h, w, 3) map (float32, or float16 as uint16 bits) at
+    pixel-centre coordinates (x, y)."""
     h, w = maps.shape[0], maps.shape[1]
     x = min(max(x, 0.0), w - 1.0)
     y = min(max(y, 0.0), h - 1.0)
@@ -38,9 +75,12 @@ def _bilinear(maps, x, y):
     fx, fy = x - x0, y - y0
     a, b = (1.0 - fx) * (1.0 - fy), fx * (1.0 - fy)
     c, d = (1.0 - fx) * fy, fx * fy
-    out0 = a * maps[y0, x0, 0] + b * maps[y0, x1, 0] + c * maps[y1, x0, 0] + d * maps[y1, x1, 0]
-    out1 = a * maps[y0, x0, 1] + b * maps[y0, x1, 1] + c * maps[y1, x0, 1] + d * maps[y1, x1, 1]
-    out2 = a * maps[y0, x0, 2] + b * maps[y0, x1, 2] + c * maps[y1, x0, 2] + d * maps[y1, x1, 2]
+    out0 = (a * _value(maps, y0, x0, 0) + b * _value(maps, y0, x1, 0)
+            + c * _value(maps, y1, x0, 0) + d * _value(maps, y1, x1, 0))
+    out1 = (a * _value(maps, y0, x0, 1) + b * _value(maps, y0, x1, 1)
+            + c * _value(maps, y1, x0, 1) + d * _value(maps, y1, x1, 1))
+    out2 = (a * _value(maps, y0, x0, 2) + b * _value(maps, y0, x1, 2)
+            + c * _value(maps, y1, x0, 2) + d * _value(maps, y1, x1, 2))
     return out0, out1, out2
 
 
@@ -247,7 +287,7 @@ def align_batch(m, problem):
     ``problem`` = (points, level_maps, edge_px, field_maps, to_map, truncation, sigma2,
     backward_weight): points (N, 3) homogeneous template points (m); level_maps (h, w, 3)
     observed truncated distance (level px, truncated at or beyond ``truncation``) and its
-    gradient; edge_px (K, 3) homogeneous
+    gradient, float32 or float16 as uint16 bits (:func:`half_bits`); edge_px (K, 3) homogeneous
     observed edge pixel centres (level px); field_maps (hm, wm, 3) template distance (m)
     and gradient; to_map (3,) scale, x offset, y offset of field metres -> field-map
     pixels; truncation (level px); sigma2 the Geman-McClure scale (px^2); the backward

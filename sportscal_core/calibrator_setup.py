@@ -6,6 +6,7 @@ import time
 from dataclasses import dataclass
 from pathlib import Path
 
+from . import center_fit
 from .database import FeatureDatabase, load_or_build_default
 from .detect import load_detector, resolve_detector
 from .features import default_fallback, default_feature
@@ -123,7 +124,8 @@ class CalibratorSetup:
 
     def loaded(self, timings: dict[str, float] | None = None) -> Calibrator:
         """A ready calibrator (models loaded once, kernels compiled: see
-        :meth:`Calibrator.warm_up`). ``timings``, if given, receives the seconds of each step
+        :meth:`Calibrator.warm_up` and, for a tracker's centre fits,
+        :func:`~sportscal_core.center_fit.warm_up`). ``timings``, if given, receives the seconds of each step
         (``database``, ``fallback``, ``models``, ``warm_up``)."""
         clock = _Stopwatch(timings)
         db = self.load_database()
@@ -138,6 +140,7 @@ class CalibratorSetup:
                          self.mount)
         clock.lap("models")
         cal.warm_up()
+        center_fit.warm_up(template, db.camera_batch([0])[0])
         clock.lap("warm_up")
         return cal
 

@@ -18,7 +18,7 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
-from .alignment_kernel import align_batch, camera_normal_equations, ptz_homographies
+from .alignment_kernel import align_batch, camera_normal_equations, half_bits, ptz_homographies
 from .camera import PTZCamera
 from .fields import FieldTemplate
 from .refine import DistancePyramid, RefineConfig, ViewProblem, observe, view_problem
@@ -111,7 +111,8 @@ after 50."""
 class CenterSamples:
     """Frames of one camera kept for :func:`fit_center`: each frame's problem on
     ``config``'s level, made when the frame is added (a few ms at 640 px; its distance maps
-    kept as float16, 1.4 MB), its last camera and its own centre."""
+    kept as float16, 1.4 MB, which the kernels read as they are: :func:`half_bits`), its last
+    camera and its own centre."""
 
     template: FieldTemplate
     config: RefineConfig = SAMPLE_CONFIG
@@ -132,8 +133,7 @@ class CenterSamples:
         view = view_problem(observe(levels.resized(size), self.config), self.template,
                             camera.scaled(size), self.config)
         problem = view.problem
-        self._keep(replace(view, problem=(problem[0], problem[1].astype(np.float16),
-                                          *problem[2:])),
+        self._keep(replace(view, problem=(problem[0], half_bits(problem[1]), *problem[2:])),
                    np.array([np.log(camera.focal_length * width / w), camera.pan, camera.tilt,
                              camera.roll]),
                    np.asarray(camera.center, dtype=np.float64))
@@ -161,8 +161,20 @@ class CenterSamples:
     def fit(self, center: np.ndarray) -> CenterFit:
         """:func:`fit_center` of the kept frames from ``center`` (m); the frames keep the
         fitted cameras as the next fit's start."""
-        views = [replace(v, problem=(v.problem[0], v.problem[1].astype(np.float32),
-                                     *v.problem[2:])) for v in self.views]
-        fit = fit_center(views, np.array(self.cameras), center)
+        fit = fit_center(self.views, np.array(self.cameras), center)
         self.cameras = list(fit.cameras)
         return fit
+
+
+def warm_up(template: FieldTemplate, camera: PTZCamera) -> None:
+    """Fit the centre of two copies of one frame rendered from ``camera``: compiles the
+    kernels on float16 maps that only centre fits run (7 s on a cold numba cache, which would
+    hold the GIL in the fit thread beside tracking), or loads them from numba's cache."""
+    from .engine import render_edges
+
+    samples = CenterSamples(template)
+    levels = observe(render_edges(camera.homography, template, camera.image_size,
+                                  line_width_px=3.0), samples.config)
+    for _ in range(2):
+        samples.add(levels, camera)
+    samples.fit(np.asarray(camera.center, dtype=np.float64))

@@ -1,7 +1,11 @@
 """The joint centre of one camera from many of its frames (sportscal_core.center_fit)."""
+import dataclasses
+
+import numba as nb
 import numpy as np
 import pytest
 
+from sportscal_core.alignment_kernel import _value
 from sportscal_core.camera import PTZCamera
 from sportscal_core.camera_fit import fit_camera
 from sportscal_core.center_fit import MAX_SAMPLES, CenterSamples, fit_center
@@ -62,8 +66,35 @@ def test_samples_are_thinned_evenly_and_merged():
     for _ in range(MAX_SAMPLES):
         s.add(edges, cams[0])
     assert s.added == 4 + MAX_SAMPLES and MAX_SAMPLES // 2 < len(s) <= MAX_SAMPLES
-    assert s.views[0].problem[1].dtype == np.float16  # maps kept small
+    assert s.views[0].problem[1].dtype == np.uint16  # maps kept small: float16 bits
     other = samples_from(cams, CENTER)
     s.extend(other)
     assert s.added == 8 + MAX_SAMPLES and len(s) <= MAX_SAMPLES
     np.testing.assert_allclose(s.median_center(), CENTER)
+
+
+def test_half_precision_maps_are_read_exactly():
+    """The kernels read a kept float16 map (as its bits) exactly as its float32 copy: every
+    half value decodes to itself, and a fit gives the same centre and cameras to the bit."""
+    bits = np.arange(1 << 16, dtype=np.uint16)
+    decoded = _decode_all(bits)
+    want = bits.view(np.float16).astype(np.float64)
+    assert np.array_equal(decoded, want, equal_nan=True)
+    cams = frames(6)
+    s = samples_from(cams, CENTER + OFF)
+    views32 = [dataclasses.replace(v, problem=(v.problem[0],
+                                               v.problem[1].view(np.float16).astype(np.float32),
+                                               *v.problem[2:])) for v in s.views]
+    start = np.array(s.cameras)
+    half, single = fit_center(s.views, start, CENTER + OFF), fit_center(views32, start,
+                                                                          CENTER + OFF)
+    assert np.array_equal(half.center, single.center) and half.cost == single.cost
+    assert np.array_equal(half.cameras, single.cameras)
+
+
+@nb.njit
+def _decode_all(bits):
+    out = np.empty(len(bits))
+    for i in range(len(bits)):
+        out[i] = _value(bits.reshape(-1, 1, 1), i, 0, 0)
+    return out
