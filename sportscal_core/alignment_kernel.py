@@ -85,6 +85,66 @@ def _bilinear(maps, x, y):
 
 
 @nb.njit(cache=True, nogil=True, inline="always")
+def _fma32(a, b, c):
+    """a * b + c of float32 values rounded once to float32 (exact product in float64)."""
+    return np.float32(np.float64(a) * np.float64(b) + np.float64(c))
+
+
+@nb.njit(cache=True, nogil=True, inline="always")
+def _reflect(i, n):
+    """Index i in [-1, n] of an axis of n pixels, reflected at the border as OpenCV's
+    BORDER_REFLECT_101 (-1 -> 1, n -> n - 2)."""
+    if i < 0:
+        return min(1, n - 1)
+    if i >= n:
+        return max(n - 2, 0)
+    return i
+
+
+@nb.njit(cache=True, nogil=True, inline="always")
+def _column_gradients(left, mid, right, side):
+    """Sobel (d/dx, d/dy) at the middle two of four rows of pixel column ``mid`` (4-tuples of
+    float32 values, rows top to bottom; ``left`` and ``right`` its neighbour columns), as
+    ``cv2.Sobel(..., cv2.CV_32F, ksize=3, scale)`` computes them on this machine (``side``:
+    the float32 scale): separable, the [1, 2, 1] smoothing times the scale a fused
+    multiply-add. Returns (gx row 1, gx row 2, gy row 1, gy row 2)."""
+    centre = np.float32(2.0) * side
+    d0, d1, d2, d3 = (right[0] - left[0], right[1] - left[1], right[2] - left[2],
+                      right[3] - left[3])
+    s0 = _fma32(mid[0], centre, (left[0] + right[0]) * side)
+    s1 = _fma32(mid[1], centre, (left[1] + right[1]) * side)
+    s2 = _fma32(mid[2], centre, (left[2] + right[2]) * side)
+    s3 = _fma32(mid[3], centre, (left[3] + right[3]) * side)
+    return (_fma32(d0 + d2, side, d1 * centre), _fma32(d1 + d3, side, d2 * centre),
+            s2 - s0, s3 - s1)
+
+
+@nb.njit(cache=True, nogil=True, inline="always")
+def _bilinear_sobel(dist, x, y, side):
+    """(value, d/dx, d/dy) of an (h, w) float32 map and its 3x3 Sobel gradient (scale
+    ``side``; BORDER_REFLECT_101) at pixel-centre coordinates 0 <= x < w - 1, 0 <= y < h - 1:
+    the gradient of the four corner pixels computed here from their 4 x 4 neighbourhood, so
+    the map needs no gradient channels."""
+    h, w = dist.shape
+    x0, y0 = int(x), int(y)
+    fx, fy = x - x0, y - y0
+    a, b = (1.0 - fx) * (1.0 - fy), fx * (1.0 - fy)
+    c, d = (1.0 - fx) * fy, fx * fy
+    r0, r3 = _reflect(y0 - 1, h), _reflect(y0 + 2, h)
+    c0, c3 = _reflect(x0 - 1, w), _reflect(x0 + 2, w)
+    left = (dist[r0, c0], dist[y0, c0], dist[y0 + 1, c0], dist[r3, c0])
+    m0 = (dist[r0, x0], dist[y0, x0], dist[y0 + 1, x0], dist[r3, x0])
+    m1 = (dist[r0, x0 + 1], dist[y0, x0 + 1], dist[y0 + 1, x0 + 1], dist[r3, x0 + 1])
+    right = (dist[r0, c3], dist[y0, c3], dist[y0 + 1, c3], dist[r3, c3])
+    gx00, gx10, gy00, gy10 = _column_gradients(left, m0, m1, side)
+    gx01, gx11, gy01, gy11 = _column_gradients(m0, m1, right, side)
+    out0 = a * m0[1] + b * m1[1] + c * m0[2] + d * m1[2]
+    out1 = a * gx00 + b * gx01 + c * gx10 + d * gx11
+    out2 = a * gy00 + b * gy01 + c * gy10 + d * gy11
+    return out0, out1, out2
+
+
+@nb.njit(cache=True, nogil=True, inline="always")
 def _accumulate(jtj, jtr, j, weight, r):
     """Add weight * j j^T (upper triangle) and weight * j r to one candidate's sums."""
     for a in range(9):
@@ -186,10 +246,11 @@ def _align_one(mi, problem, n_ref, with_normal, vi, rf, rb, jtj, jtr):
     fills rf (N,), rb (K,) and, ``with_normal``, J^T W J (9, 9) and J^T W r (9) w.r.t.
     vec(M) into jtj, jtr (vi: 3x3 scratch). n_ref: template points in view at the start of
     an LM run (< 0: the current count); fewer in view later count as unaligned."""
-    points, level_maps, edge_px, field_maps, to_map, t, s2, backward_weight = problem
+    points, level_maps, edge_px, field_map, to_map, t, s2, backward_weight = problem
     n, k = points.shape[0], edge_px.shape[0]
     h, w = level_maps.shape[0], level_maps.shape[1]
-    hm, wm = field_maps.shape[0], field_maps.shape[1]
+    hm, wm = field_map.shape[0], field_map.shape[1]
+    side = np.float32(to_map[3])
     rho_scale = (t * t + s2) / (t * t)
     rf[:] = _OUTSIDE
     rb[:] = t
@@ -237,7 +298,7 @@ def _align_one(mi, problem, n_ref, with_normal, vi, rf, rb, jtj, jtr):
             mx = y0 * to_map[0] + to_map[1]
             my = y1 * to_map[0] + to_map[2]
             if mx >= 0.0 and mx < wm - 1 and my >= 0.0 and my < hm - 1:
-                dist, g0, g1 = _bilinear(field_maps, mx, my)
+                dist, g0, g1 = _bilinear_sobel(field_map, mx, my, side)
                 # d pixel / d field (2x2) at this point, and the image distance
                 # field distance / |J^-T grad|; isotropic where the gradient is undefined
                 qz = mi[2, 0] * y0 + mi[2, 1] * y1 + mi[2, 2]
@@ -284,13 +345,14 @@ def align_batch(m, problem):
     """Residuals and robust cost of homographies M (B, 3, 3) (field metres -> level px); a
     singular or non-finite M explains nothing (cost 1).
 
-    ``problem`` = (points, level_maps, edge_px, field_maps, to_map, truncation, sigma2,
+    ``problem`` = (points, level_maps, edge_px, field_map, to_map, truncation, sigma2,
     backward_weight): points (N, 3) homogeneous template points (m); level_maps (h, w, 3)
     observed truncated distance (level px, truncated at or beyond ``truncation``) and its
     gradient, float32 or float16 as uint16 bits (:func:`half_bits`); edge_px (K, 3) homogeneous
-    observed edge pixel centres (level px); field_maps (hm, wm, 3) template distance (m)
-    and gradient; to_map (3,) scale, x offset, y offset of field metres -> field-map
-    pixels; truncation (level px); sigma2 the Geman-McClure scale (px^2); the backward
+    observed edge pixel centres (level px); field_map (hm, wm) float32 template distance
+    (m; its gradient is computed where sampled: :func:`sobel`); to_map (4,) scale, x offset,
+    y offset of field metres -> field-map pixels and the gradient's scale (1 / 8 px per
+    field-map pixel, m); truncation (level px); sigma2 the Geman-McClure scale (px^2); the backward
     term's weight.
 
     Returns cost (B,) in [0, 1], n_in (B,) points in view, rf (B, N) forward residuals

@@ -47,6 +47,9 @@ FIELD_MAP_RESOLUTION_M = 0.05
 POINT_SPACING_M = 0.5
 """Spacing of the template marking points of :func:`template_model`."""
 FIELD_MAP_MARGIN_M = 20.0
+GRADIENT_SCALE = 0.125
+"""Scale of the 3x3 Sobel filter of the template's distance-map gradient (as the observed
+levels': the [1, 2, 1] x [-1, 0, 1] sum is 8 times the slope per pixel)."""
 
 
 RELOCALISE_TIGHT_PX = (16.0,)
@@ -247,7 +250,9 @@ class TemplateModel:
     points: np.ndarray  # (N, 3) homogeneous marking points, field metres
     owner: np.ndarray   # (N,) polyline index of each point
     structure: np.ndarray  # (P,) what each polyline pins down: 0 spot, 1 straight, 2 curved
-    maps: np.ndarray    # (h, w, 3) float32 top-down distance to the markings (m), d/dX, d/dY
+    distance: np.ndarray  # (h, w) float32 top-down distance to the markings (m); the kernels
+    #                       compute its gradient where they sample it (d/dX, d/dY: 25 MB of
+    #                       soccer's 75 MB as three channels)
     to_map: np.ndarray  # (3, 3) field metres -> distance-map pixels
 
 
@@ -269,11 +274,9 @@ def template_model(template: FieldTemplate, spacing_m: float = POINT_SPACING_M) 
              for p in template.polylines]
     cv2.polylines(canvas, lines, False, 0, 1, cv2.LINE_8, shift)
     dist = cv2.distanceTransform(canvas, cv2.DIST_L2, cv2.DIST_MASK_PRECISE) * res
-    maps = cv2.merge([dist, cv2.Sobel(dist, cv2.CV_32F, 1, 0, ksize=3, scale=0.125 / res),
-                      cv2.Sobel(dist, cv2.CV_32F, 0, 1, ksize=3, scale=0.125 / res)])
     model = TemplateModel(np.concatenate([pts, np.ones((len(pts), 1))], axis=1), owner,
-                          structure, maps, to_map)
-    for a in (model.points, model.owner, model.structure, model.maps, model.to_map):
+                          structure, dist, to_map)
+    for a in (model.points, model.owner, model.structure, model.distance, model.to_map):
         a.setflags(write=False)
     return model
 
@@ -316,8 +319,9 @@ class _LevelProblem:
     def problem(self) -> tuple:
         """The kernels' view of this level (see :func:`align_batch`)."""
         lv, md = self.level, self.model
-        return (self.points, lv.maps, self.edge_px, md.maps,
-                np.array([md.to_map[0, 0], md.to_map[0, 2], md.to_map[1, 2]]),
+        return (self.points, lv.maps, self.edge_px, md.distance,
+                np.array([md.to_map[0, 0], md.to_map[0, 2], md.to_map[1, 2],
+                          GRADIENT_SCALE / FIELD_MAP_RESOLUTION_M]),
                 float(self.truncation), float((self.truncation * self.config.robust_scale) ** 2),
                 float(self.config.backward_weight))
 

@@ -3,16 +3,18 @@ occlusion and clutter, and reports alignment quality honestly."""
 import dataclasses
 
 import cv2
+import numba as nb
 import numpy as np
 import pytest
 
-from sportscal_core.alignment_kernel import ptz_homographies
+from sportscal_core.alignment_kernel import _bilinear_sobel, ptz_homographies
 from sportscal_core.camera import BASE_TILT_LEVEL, PTZCamera, homographies
 from sportscal_core.engine import render_edges
-from sportscal_core.fields import load_template
+from sportscal_core.fields import available_sports, load_template
 from sportscal_core.metrics import iou_part
 from sportscal_core.prior import load_prior
-from sportscal_core.refine import (RELOCALISE_TIGHT_PX, RefineConfig, evaluate, observe, refine,
+from sportscal_core.refine import (FIELD_MAP_RESOLUTION_M, GRADIENT_SCALE, RELOCALISE_TIGHT_PX,
+                                   RefineConfig, evaluate, observe, refine, template_model,
                                    visible_structure)
 
 SIZE = (1280, 720)
@@ -216,3 +218,30 @@ def test_a_pose_matched_to_the_wrong_lines_is_contradicted():
         assert (a.missing_line_px >= 150) == missing, a.missing_line_px
         assert a.contradicted == contradicted, (a.missing_line_px, a.unexplained_px)
     assert a.unexplained_px >= 200
+
+
+@pytest.mark.parametrize("sport", available_sports())
+def test_template_gradient_computed_where_sampled_is_opencvs_sobel(sport):
+    """The kernels compute the template distance map's gradient where they sample it (the
+    map keeps no gradient channels): bilinear in OpenCV's 3x3 Sobel, borders included
+    (bit-equal on the development machine, whose OpenCV fuses the multiply-adds)."""
+    dist = template_model(load_template(sport)).distance
+    side = np.float32(GRADIENT_SCALE / FIELD_MAP_RESOLUTION_M)
+    got = _sampled_between_pixels(dist, side)  # at the middle of every 2 x 2 block
+    for k, (dx, dy) in ((1, (1, 0)), (2, (0, 1))):
+        g = cv2.Sobel(dist, cv2.CV_32F, dx, dy, ksize=3, scale=float(side)).astype(np.float64)
+        want = 0.25 * g[:-1, :-1] + 0.25 * g[:-1, 1:] + 0.25 * g[1:, :-1] + 0.25 * g[1:, 1:]
+        np.testing.assert_allclose(got[..., k], want, rtol=0, atol=1e-6)
+    d = dist.astype(np.float64)
+    np.testing.assert_array_equal(got[..., 0], 0.25 * d[:-1, :-1] + 0.25 * d[:-1, 1:]
+                                  + 0.25 * d[1:, :-1] + 0.25 * d[1:, 1:])
+
+
+@nb.njit
+def _sampled_between_pixels(dist, side):
+    out = np.empty((dist.shape[0] - 1, dist.shape[1] - 1, 3))
+    for y in range(out.shape[0]):
+        for x in range(out.shape[1]):
+            out[y, x, 0], out[y, x, 1], out[y, x, 2] = _bilinear_sobel(dist, x + 0.5, y + 0.5,
+                                                                       side)
+    return out
