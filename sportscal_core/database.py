@@ -381,7 +381,7 @@ def retrieval_check(feature: EdgeFeature | str, prior: VenuePrior | str = "world
     |df| (px) of the nearest neighbour and its mean/median IoU_part against the query camera.
     """
     from .engine import render_edges
-    from .features.training import augment_edges, similar
+    from .features.pairs import augment_edges, similar
     from .metrics import iou_part
 
     feature, prior, template = _resolve(feature, prior, template)

@@ -286,6 +286,7 @@ _NO_TORCH = """
 import sys
 from sportscal_core.calibrator_setup import CalibratorSetup
 from sportscal_core.database import build_database
+import sportscal_core.cli
 import sportscal_ros.calibrator_node
 build_database("deep", "worldcup", n=64, seed=0, progress=False).save(sys.argv[1])
 cal = CalibratorSetup("soccer", database=sys.argv[1], detector=sys.argv[2] or None,
@@ -296,8 +297,9 @@ print("torch" in sys.modules)
 
 @pytest.mark.parametrize("detector", ["", "network"])
 def test_calibrating_edges_never_imports_torch(tmp_path, detector):
-    """The calibrator node's path (the siamese feature included: database build, load and
-    queries) runs without torch (~190 MB); only a network detector brings it in."""
+    """The calibrator node's path and the ``sportscal`` command (the siamese feature
+    included: database build, load and queries) run without torch (~190 MB); only a network
+    detector brings it in."""
     out = subprocess.run([sys.executable, "-c", _NO_TORCH, str(tmp_path / "db.npz"), detector],
                          cwd=Path(__file__).resolve().parent.parent, capture_output=True,
                          text=True, timeout=300)

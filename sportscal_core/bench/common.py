@@ -10,7 +10,7 @@ import numpy as np
 
 from ..camera import ImageSize
 from ..engine import render_edges
-from ..features.training import augment_edges
+from ..features.pairs import augment_edges
 from ..fields import FieldTemplate
 from .noise import LEVELS, noise_model
 
