@@ -11,8 +11,10 @@
   no error (seen with 32 MiB: 5120x2880 and 7680x4320 bgr8 frames vanished). The segment is 128 MiB:
   raw bgr8 frames up to 7680x4320 (99.5 MB) and the detector's mono8 edge images of frames up
   to 8192x8192 (64 MiB) are carried; a raw bgr8 8192x8192 frame (192 MiB) is not: send it as
-  sensor_msgs/CompressedImage. The segment is a sparse file in /dev/shm: memory is used only
-  by the frames in flight. sportscal_ros.dds_profile.largest_message_bytes() reads the limit
+  sensor_msgs/CompressedImage. Memory: Fast DDS zero-fills the segment of each participant
+  when it starts (to map it in: Fast-DDS issue 2573), so every process using this profile
+  holds its whole segment, 128 MiB of /dev/shm that counts in its RSS (measured 2026-12-22:
+  130 MB of each node's). sportscal_ros.dds_profile.largest_message_bytes() reads the limit
   from here; the detector counts frames the middleware reports lost (skipped.lost_in_transport)
   and sportscal-bag play warns about messages over the limit (msg_docs/detector.md).
 
