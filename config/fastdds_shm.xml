@@ -14,7 +14,10 @@
   sensor_msgs/CompressedImage. Memory: Fast DDS zero-fills the segment of each participant
   when it starts (to map it in: Fast-DDS issue 2573), so every process using this profile
   holds its whole segment, 128 MiB of /dev/shm that counts in its RSS (measured 2026-12-22:
-  130 MB of each node's). sportscal_ros.dds_profile.largest_message_bytes() reads the limit
+  130 MB of each node's). The calibrator, which sends only poses and overlays, runs with a copy
+  of this profile whose segment is 32 MiB (sportscal_ros.calibrator_node.SHM_SEGMENT_BYTES,
+  written to $TMPDIR/sportscal-<uid>/ unless FASTRTPS_DEFAULT_PROFILES_FILE names another
+  profile than this one). sportscal_ros.dds_profile.largest_message_bytes() reads the limit
   from here; the detector counts frames the middleware reports lost (skipped.lost_in_transport)
   and sportscal-bag play warns about messages over the limit (msg_docs/detector.md).
 

@@ -43,6 +43,7 @@ from sportscal_core.features import default_feature
 from sportscal_core.mount import DEFAULT_TOLERANCE_M, Mount
 from sportscal_core.pipeline import CalibratorConfig
 from sportscal_core.track import Tracker
+from sportscal_ros.dds_profile import largest_message_bytes, user_profile
 from sportscal_ros.conversions import (camera_info_msg, copy_header, diagnostic_array,
                                        homography_msg, joint_state_msg, make_status,
                                        pose_covariance_msg, pose_msg, stamp_ns)
@@ -62,6 +63,13 @@ catch up instead of dropping one to three frames at each such search."""
 HURRY_WAIT_MS = 20.0
 """Default ``hurry_wait_ms``: half a frame period at 25 fps."""
 OVERLAY_CACHE = 32
+OVERLAY_OUTCOMES = ("overlay_without_frame", "overlay_too_large")
+"""Counts of overlays not published (not frames: left out of ``processed``)."""
+SHM_SEGMENT_BYTES = 32 * 1024 * 1024
+"""This process's Fast DDS shared-memory segment (the packaged profile's is 128 MiB): the
+calibrator publishes poses and, while subscribed, the overlay (a 3840x2160 bgr8 frame is
+24.9 MB); the edge images and frames it receives lie in their publishers' segments. Fast
+DDS zero-fills a participant's whole segment at start, so this is ~98 MB less RSS."""
 """Frames kept to pair with edge images for the overlay (about 1 s at 30 fps)."""
 
 
@@ -186,6 +194,7 @@ class CalibratorNode(Node):
         self._confidences: deque = deque(maxlen=100)
         self._last = None  # last CameraEstimate
         self._frames: deque = deque(maxlen=OVERLAY_CACHE)
+        self._largest_message = largest_message_bytes(user_profile())
 
         self.pose_pub = self.create_publisher(PoseStamped, "camera_pose", OUTPUT_QOS)
         self.pose_cov_pub = self.create_publisher(PoseWithCovarianceStamped,
@@ -274,6 +283,13 @@ class CalibratorNode(Node):
             reason = estimate.reason if estimate is not None else "not calibrated"
             cv2.putText(out, f"not calibrated: {reason}", (20, 40), cv2.FONT_HERSHEY_SIMPLEX,
                         1.0, (0, 0, 255), 2, cv2.LINE_AA)
+        if self._largest_message is not None and out.nbytes > self._largest_message:
+            self.outcomes["overlay_too_large"] += 1
+            self.get_logger().warning(
+                f"overlay not published: {out.shape[1]}x{out.shape[0]} bgr8 is "
+                f"{out.nbytes} bytes, over the {self._largest_message} this process's "
+                "shared-memory transport carries", throttle_duration_sec=LOG_THROTTLE_S)
+            return
         self.overlay_pub.publish(array_to_image(out, "bgr8", header=copy_header(header)))
 
     # ------------------------------------------------------------------ frames
@@ -365,16 +381,15 @@ class CalibratorNode(Node):
     # ------------------------------------------------------------------ diagnostics
     def _publish_diagnostics(self) -> None:
         values = self.stats.values()
-        processed = sum(self.outcomes[k] for k in self.outcomes
-                        if k != "overlay_without_frame")
+        processed = sum(self.outcomes[k] for k in self.outcomes if k not in OVERLAY_OUTCOMES)
         calibrated = self.outcomes["calibrated"]
         values["processed"] = processed
         values["calibrated"] = calibrated
         values["calibrated_share"] = calibrated / processed if processed else 0.0
         for reason, n in sorted(self.outcomes.items()):
-            if reason not in ("calibrated", "overlay_without_frame"):
+            if reason != "calibrated" and reason not in OVERLAY_OUTCOMES:
                 values[f"not_calibrated.{reason}"] = n
-        values["overlay_without_frame"] = self.outcomes["overlay_without_frame"]
+        values.update({k: self.outcomes[k] for k in OVERLAY_OUTCOMES})
         values["hurried"] = self.hurried
         values["pose_rate_hz"] = values.pop("output_rate_hz")
         last = self._last
@@ -420,7 +435,7 @@ def _startup_times(age0: float | None, timings: dict[str, float]) -> str:
 
 def main(args=None) -> int:
     """Console script ``calibrator`` (``ros2 run sportscal_ros calibrator``)."""
-    return run_node(CalibratorNode, args)
+    return run_node(CalibratorNode, args, SHM_SEGMENT_BYTES)
 
 
 if __name__ == "__main__":

@@ -25,6 +25,7 @@ from __future__ import annotations
 
 import os
 import sys
+import tempfile
 import xml.etree.ElementTree as ET
 from pathlib import Path
 from typing import Callable, Iterator, MutableMapping
@@ -80,26 +81,61 @@ def user_profile(environ: MutableMapping[str, str] = os.environ,
 
 
 def ensure_fastdds_profile(environ: MutableMapping[str, str] = os.environ,
-                           cwd: str | os.PathLike | None = None) -> str | None:
+                           cwd: str | os.PathLike | None = None,
+                           segment_bytes: int | None = None) -> str | None:
     """Make Fast DDS use sportscal's SHM profile unless the user configured one.
 
     If ``FASTRTPS_DEFAULT_PROFILES_FILE`` or ``FASTDDS_DEFAULT_PROFILES_FILE`` is set
-    (non-empty), or a ``DEFAULT_FASTRTPS_PROFILES.xml``/``DEFAULT_FASTDDS_PROFILES.xml`` is in
-    the working directory (``cwd``, default the process's), ``environ`` is left alone.
-    Otherwise both variables are set to the packaged profile.
+    (non-empty) to another profile than the packaged one, or a
+    ``DEFAULT_FASTRTPS_PROFILES.xml``/``DEFAULT_FASTDDS_PROFILES.xml`` is in the working
+    directory (``cwd``, default the process's), ``environ`` is left alone. Otherwise both
+    variables are set to the packaged profile, or with ``segment_bytes`` to a copy of it whose
+    shared-memory segment has that size (:func:`profile_with_segment`): a process that only
+    publishes small messages need not hold the whole 128 MiB (a participant's segment carries
+    what it sends; what it receives lies in the senders' segments).
 
     Returns the path of the profile now in effect (the user's or ours), or None when the user
     set none and the packaged file cannot be found (Fast DDS then runs with its defaults).
     """
     chosen = user_profile(environ, cwd)
-    if chosen is not None:
+    packaged = packaged_profile_path()
+    if chosen is not None and (packaged is None or not _same_file(chosen, packaged)):
         return chosen
-    path = packaged_profile_path()
-    if path is None:
+    if packaged is None:
         return None
+    path = packaged if segment_bytes is None else profile_with_segment(packaged, segment_bytes)
     for var in PROFILE_ENV_VARS:
         environ[var] = path
     return path
+
+
+def _same_file(a: str, b: str) -> bool:
+    try:
+        return os.path.samefile(a, b)
+    except OSError:
+        return False
+
+
+def profile_with_segment(profile: str | os.PathLike, segment_bytes: int,
+                         folder: str | os.PathLike | None = None) -> str:
+    """A copy of ``profile`` whose SHM transport has a ``segment_bytes`` segment, written
+    once into ``folder`` (default: ``sportscal-<uid>`` in the temporary directory); its path.
+    ValueError if the profile has no SHM transport."""
+    tree = ET.parse(profile)
+    sizes = [d.find(f'{_NS}segment_size') for d in tree.getroot().iter(f'{_NS}transport_descriptor')
+             if (d.findtext(f'{_NS}type') or '').strip() == 'SHM']
+    if not sizes or sizes[0] is None:
+        raise ValueError(f'{profile}: no SHM transport with a segment_size')
+    sizes[0].text = str(int(segment_bytes))
+    out = Path(folder) if folder is not None else \
+        Path(tempfile.gettempdir()) / f'sportscal-{os.getuid()}'
+    out.mkdir(parents=True, exist_ok=True)
+    path = out / f'{Path(profile).stem}_{int(segment_bytes)}.xml'
+    ET.register_namespace('', _NS.strip('{}'))
+    tmp = path.with_suffix(f'.{os.getpid()}.tmp')
+    tree.write(tmp, encoding='UTF-8', xml_declaration=True)
+    os.replace(tmp, path)
+    return str(path)
 
 
 def largest_message_bytes(profile: str | os.PathLike | None) -> int | None:

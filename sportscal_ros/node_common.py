@@ -286,17 +286,20 @@ def _one_line(exc: BaseException) -> str:
     return " ".join(str(exc).split())
 
 
-def run_node(make_node: Callable, args: Sequence[str] | None = None) -> int:
+def run_node(make_node: Callable, args: Sequence[str] | None = None,
+             segment_bytes: int | None = None) -> int:
     """Create a node and spin it until SIGINT/SIGTERM; returns the exit status.
 
-    Calls ``ensure_fastdds_profile()`` before ``rclpy.init``. Bad ROS arguments and a
+    Calls ``ensure_fastdds_profile(segment_bytes=segment_bytes)`` before ``rclpy.init``
+    (``segment_bytes``: this process's shared-memory segment, for a node that publishes only
+    small messages; None: the profile's). Bad ROS arguments and a
     :class:`StartupError` raised by ``make_node`` (bad parameter value, missing database ...)
     print one ``cannot start:`` line and exit 1 (the node never runs half-configured). A
     SIGINT or SIGTERM exits 0, however many arrive (see :class:`_StopOnSignal`); the shutdown
     summary goes to stderr, not to ``/rosout``, whose publisher dies with the context.
     """
     from sportscal_ros.dds_profile import ensure_fastdds_profile
-    ensure_fastdds_profile()
+    ensure_fastdds_profile(segment_bytes=segment_bytes)
     import rclpy
     from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 

@@ -169,3 +169,23 @@ def test_large_frames_cross_processes_with_the_profile(ros_env, repo_root):
     assert max(sent['shm']) >= 128 * 1024 * 1024, sent['shm']
     assert result['received'] == count, result
     assert result['values'] == list(range(count))
+
+
+def test_a_process_can_hold_a_smaller_segment(repo_root, tmp_path):
+    """segment_bytes: a copy of the packaged profile with that SHM segment, also where the
+    environment names the packaged profile (as bringup and the launch file set it); a user's
+    own profile is left alone."""
+    small = 32 * 1024 * 1024
+    packaged = str(repo_root / 'config' / 'fastdds_shm.xml')
+    for env in ({}, {VARS[0]: packaged}):
+        path = ensure_fastdds_profile(env, cwd=tmp_path, segment_bytes=small)
+        assert path != packaged and all(env[v] == path for v in VARS)
+        assert dds_profile.largest_message_bytes(path) == small - dds_profile.SEGMENT_MARGIN_BYTES
+        ours, theirs = (ET.parse(p).getroot() for p in (packaged, path))
+        for root in (ours, theirs):
+            for size in root.iter(f"{{{NS['f']}}}segment_size"):
+                size.text = '0'
+        assert ET.tostring(ours) == ET.tostring(theirs)  # nothing else differs
+    env = {VARS[0]: '/etc/my_profile.xml'}
+    assert ensure_fastdds_profile(env, cwd=tmp_path, segment_bytes=small) == '/etc/my_profile.xml'
+    assert env == {VARS[0]: '/etc/my_profile.xml'}
