@@ -23,6 +23,7 @@ logged where it was expected.
 
 from __future__ import annotations
 
+import getpass
 import os
 import sys
 import tempfile
@@ -96,6 +97,7 @@ def ensure_fastdds_profile(environ: MutableMapping[str, str] = os.environ,
 
     Returns the path of the profile now in effect (the user's or ours), or None when the user
     set none and the packaged file cannot be found (Fast DDS then runs with its defaults).
+    Where the copy cannot be written, the packaged profile is used (a warning on stderr).
     """
     chosen = user_profile(environ, cwd)
     packaged = packaged_profile_path()
@@ -103,7 +105,13 @@ def ensure_fastdds_profile(environ: MutableMapping[str, str] = os.environ,
         return chosen
     if packaged is None:
         return None
-    path = packaged if segment_bytes is None else profile_with_segment(packaged, segment_bytes)
+    path = packaged
+    if segment_bytes is not None:
+        try:
+            path = profile_with_segment(packaged, segment_bytes)
+        except OSError as exc:  # no writable temporary folder: the packaged segment, then
+            print(f'sportscal: cannot write a profile with a {segment_bytes}-byte segment '
+                  f'({exc}); using {packaged}', file=sys.stderr)
     for var in PROFILE_ENV_VARS:
         environ[var] = path
     return path
@@ -116,19 +124,26 @@ def _same_file(a: str, b: str) -> bool:
         return False
 
 
+def _user_id() -> str:
+    """This process's uid (a container's may have no user name), else the user name."""
+    return str(os.getuid()) if hasattr(os, 'getuid') else getpass.getuser()
+
+
 def profile_with_segment(profile: str | os.PathLike, segment_bytes: int,
                          folder: str | os.PathLike | None = None) -> str:
     """A copy of ``profile`` whose SHM transport has a ``segment_bytes`` segment, written
-    once into ``folder`` (default: ``sportscal-<uid>`` in the temporary directory); its path.
+    into ``folder`` (default: ``sportscal-<uid>`` in the temporary directory, the user
+    name where there are no uids); its path.
     ValueError if the profile has no SHM transport."""
     tree = ET.parse(profile)
-    sizes = [d.find(f'{_NS}segment_size') for d in tree.getroot().iter(f'{_NS}transport_descriptor')
+    sizes = [d.find(f'{_NS}segment_size')
+             for d in tree.getroot().iter(f'{_NS}transport_descriptor')
              if (d.findtext(f'{_NS}type') or '').strip() == 'SHM']
     if not sizes or sizes[0] is None:
         raise ValueError(f'{profile}: no SHM transport with a segment_size')
     sizes[0].text = str(int(segment_bytes))
     out = Path(folder) if folder is not None else \
-        Path(tempfile.gettempdir()) / f'sportscal-{os.getuid()}'
+        Path(tempfile.gettempdir()) / f'sportscal-{_user_id()}'
     out.mkdir(parents=True, exist_ok=True)
     path = out / f'{Path(profile).stem}_{int(segment_bytes)}.xml'
     ET.register_namespace('', _NS.strip('{}'))

@@ -189,3 +189,14 @@ def test_a_process_can_hold_a_smaller_segment(repo_root, tmp_path):
     env = {VARS[0]: '/etc/my_profile.xml'}
     assert ensure_fastdds_profile(env, cwd=tmp_path, segment_bytes=small) == '/etc/my_profile.xml'
     assert env == {VARS[0]: '/etc/my_profile.xml'}
+
+
+def test_an_unwritable_folder_falls_back_to_the_packaged_profile(monkeypatch, tmp_path,
+                                                                 capsys):
+    def refuse(*_args, **_kwargs):
+        raise PermissionError('read-only')
+    monkeypatch.setattr(dds_profile, 'profile_with_segment', refuse)
+    env = {}
+    path = ensure_fastdds_profile(env, cwd=tmp_path, segment_bytes=1 << 25)
+    assert path == packaged_profile_path() and env[VARS[0]] == path
+    assert 'cannot write a profile' in capsys.readouterr().err
