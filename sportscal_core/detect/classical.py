@@ -145,7 +145,6 @@ class ClassicalParams:
     """Largest hole of lettering, px at 1280 width (letters' counters and gaps)."""
 
 
-
 def _odd(n: float) -> int:
     k = max(1, int(round(n)))
     return k if k % 2 else k + 1
