@@ -43,10 +43,10 @@ from sportscal_core.features import default_feature
 from sportscal_core.mount import DEFAULT_TOLERANCE_M, Mount
 from sportscal_core.pipeline import CalibratorConfig
 from sportscal_core.track import Tracker
-from sportscal_ros.dds_profile import largest_message_bytes, user_profile
 from sportscal_ros.conversions import (camera_info_msg, copy_header, diagnostic_array,
                                        homography_msg, joint_state_msg, make_status,
                                        pose_covariance_msg, pose_msg, stamp_ns)
+from sportscal_ros.dds_profile import largest_message_bytes, user_profile
 from sportscal_ros.image_conversion import (ImageConversionError, array_to_image,
                                             compressed_to_array, image_to_array)
 from sportscal_ros.node_common import (OUTPUT_QOS, FrameStats, StartupError,
@@ -63,6 +63,7 @@ catch up instead of dropping one to three frames at each such search."""
 HURRY_WAIT_MS = 20.0
 """Default ``hurry_wait_ms``: half a frame period at 25 fps."""
 OVERLAY_CACHE = 32
+"""Frames kept to pair with edge images for the overlay (about 1 s at 30 fps)."""
 OVERLAY_OUTCOMES = ("overlay_without_frame", "overlay_too_large")
 """Counts of overlays not published (not frames: left out of ``processed``)."""
 SHM_SEGMENT_BYTES = 32 * 1024 * 1024
@@ -70,7 +71,6 @@ SHM_SEGMENT_BYTES = 32 * 1024 * 1024
 calibrator publishes poses and, while subscribed, the overlay (a 3840x2160 bgr8 frame is
 24.9 MB); the edge images and frames it receives lie in their publishers' segments. Fast
 DDS zero-fills a participant's whole segment at start, so this is ~98 MB less RSS."""
-"""Frames kept to pair with edge images for the overlay (about 1 s at 30 fps)."""
 
 
 def mount_from_parameters(center: list[float], tolerance_m: float,
@@ -273,6 +273,14 @@ class CalibratorNode(Node):
                 else image_to_array(msg)
         except ImageConversionError:
             return
+        h, w = frame.shape[:2]
+        if self._largest_message is not None and 3 * h * w > self._largest_message:
+            self.outcomes["overlay_too_large"] += 1
+            self.get_logger().warning(
+                f"overlay not published: {w}x{h} bgr8 is {3 * h * w} bytes, over the "
+                f"{self._largest_message} this process's shared-memory transport carries",
+                throttle_duration_sec=LOG_THROTTLE_S)
+            return
         if frame.ndim == 2:
             frame = cv2.cvtColor(frame, cv2.COLOR_GRAY2BGR)
         from sportscal_core.overlay import draw_overlay
@@ -283,13 +291,6 @@ class CalibratorNode(Node):
             reason = estimate.reason if estimate is not None else "not calibrated"
             cv2.putText(out, f"not calibrated: {reason}", (20, 40), cv2.FONT_HERSHEY_SIMPLEX,
                         1.0, (0, 0, 255), 2, cv2.LINE_AA)
-        if self._largest_message is not None and out.nbytes > self._largest_message:
-            self.outcomes["overlay_too_large"] += 1
-            self.get_logger().warning(
-                f"overlay not published: {out.shape[1]}x{out.shape[0]} bgr8 is "
-                f"{out.nbytes} bytes, over the {self._largest_message} this process's "
-                "shared-memory transport carries", throttle_duration_sec=LOG_THROTTLE_S)
-            return
         self.overlay_pub.publish(array_to_image(out, "bgr8", header=copy_header(header)))
 
     # ------------------------------------------------------------------ frames

@@ -289,6 +289,45 @@ def test_parameters_declared_with_descriptions_and_ranges(hog_db):
         rclpy.try_shutdown(context=ctx)
 
 
+def test_an_overlay_over_the_shared_memory_segment_is_counted_not_published(
+        hog_db, tmp_path, monkeypatch):
+    """The calibrator reads its transport's largest message from the profile in effect; a
+    frame whose bgr8 overlay exceeds it is counted ``overlay_too_large`` and not drawn or
+    published, a smaller one is published."""
+    import rclpy
+    from rclpy.context import Context
+
+    from sportscal_ros.calibrator_node import CalibratorNode
+    from sportscal_ros.conversions import status_values
+    from sportscal_ros.dds_profile import (PROFILE_ENV_VARS, packaged_profile_path,
+                                           profile_with_segment)
+    from sportscal_ros.image_conversion import array_to_image
+    small = profile_with_segment(packaged_profile_path(), 1 << 20, tmp_path)  # 1 MiB
+    for var in PROFILE_ENV_VARS:
+        monkeypatch.setenv(var, small)
+    ctx = Context()
+    rclpy.init(context=ctx, args=["x", "--ros-args", "-p", f"database:={hog_db}"])
+    try:
+        cal = CalibratorNode(context=ctx)
+        sent = []
+        cal.overlay_pub.publish = sent.append
+        for i, (w, h) in enumerate(((1280, 720), (320, 180))):  # 2.8 MB, 173 kB
+            msg = array_to_image(np.zeros((h, w, 3), np.uint8), "bgr8")
+            msg.header.stamp.sec = i + 1
+            cal._on_frame(msg)
+            cal._publish_overlay(msg.header, None)
+        assert cal.outcomes["overlay_too_large"] == 1
+        assert [(m.width, m.height) for m in sent] == [(320, 180)]
+        diags = []
+        cal.diag_pub.publish = diags.append
+        cal._publish_diagnostics()  # the count is reported; no frame counts as processed
+        values = status_values(diags[-1].status[0])
+        assert values["overlay_too_large"] == "1" and values["processed"] == "0", values
+        cal.destroy_node()
+    finally:
+        rclpy.try_shutdown(context=ctx)
+
+
 def _wait_output(proc, text: str, timeout: float) -> bool:
     deadline = time.monotonic() + timeout
     while time.monotonic() < deadline and proc.alive():
