@@ -125,8 +125,8 @@ class CalibratorSetup:
     def loaded(self, timings: dict[str, float] | None = None) -> Calibrator:
         """A ready calibrator (models loaded once, kernels compiled: see
         :meth:`Calibrator.warm_up` and, for a tracker's centre fits,
-        :func:`~sportscal_core.center_fit.warm_up`). ``timings``, if given, receives the seconds of each step
-        (``database``, ``fallback``, ``models``, ``warm_up``)."""
+        :func:`~sportscal_core.center_fit.warm_up`). ``timings``, if given, receives the
+        seconds of each step (``database``, ``fallback``, ``models``, ``warm_up``)."""
         clock = _Stopwatch(timings)
         db = self.load_database()
         clock.lap("database")

@@ -69,7 +69,8 @@ def _state_shapes(arch: dict) -> dict[str, tuple[int, ...]]:
     """state_dict names and shapes of a branch of ``arch`` (torch's, :mod:`.siamese_net`)."""
     shapes, c_in = {}, 1
     for i, (k, c) in enumerate(zip(KERNELS, arch["channels"])):
-        shapes[f"features.{2 * i}.weight"], shapes[f"features.{2 * i}.bias"] = (c, c_in, k, k), (c,)
+        shapes[f"features.{2 * i}.weight"] = (c, c_in, k, k)
+        shapes[f"features.{2 * i}.bias"] = (c,)
         c_in = c
     shapes["head.weight"] = (arch["dim"], c_in, *arch["final_kernel"])
     shapes["head.bias"] = (arch["dim"],)
