@@ -21,7 +21,7 @@
 
     # ---- detector
     # Marking detector (sportscal_core.detect registry name): classical, network (soccer
-    # weights), network-<sport> (e.g. network-tennis, the tennis default; network-volleyball
+    # weights), network-<sport> (e.g. network-tennis; network-volleyball
     # for the synthetic volleyball bag) or classical-indoor (also dark lines on ice or wood).
     detector: classical
 

@@ -231,13 +231,12 @@ def test_bundled_sport_detectors(sport):
     assert det.path.stat().st_size < 20_000_000
 
 
-def test_the_tennis_default_detector_finds_a_clay_courts_lines():
-    """``network-tennis``, tennis's default: the white lines of a clay court painted by
+def test_the_tennis_network_finds_a_clay_courts_lines():
+    """``network-tennis``: the white lines of a clay court painted by
     ``test_detect_surfaces`` (not the training generator)."""
     from test_detect_surfaces import SURFACES, scores, tennis_frame
 
-    from sportscal_core.detect import default_detector, load_detector
-    assert default_detector("tennis") == "network-tennis"
+    from sportscal_core.detect import load_detector
     img, truth, _ = tennis_frame(*SURFACES["clay"])
     p, r = scores(load_detector("network-tennis").detect(img).edges, truth)
     assert p >= 0.8 and r >= 0.8, f"precision {p:.2f} recall {r:.2f}"

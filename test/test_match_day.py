@@ -181,11 +181,11 @@ def test_set_up_precedence(tmp_path, monkeypatch):
     db.write_bytes(b"")  # only its existence is checked here; the calibrator loads it
     assert default_detector("soccer") == "classical"
     assert default_detector("volleyball") == "classical"
-    assert default_detector("tennis") == "network-tennis"
+    assert default_detector("tennis") == "classical"
     assert default_detector("basketball") == "classical"
     s = resolve(None, None, None, str(db), None)  # config/sportscal.yaml: soccer
     assert (s.sport, s.detector, s.database) == ("soccer", "classical", str(db.resolve()))
-    assert resolve(None, "tennis", None, str(db), None).detector == "network-tennis"
+    assert resolve(None, "tennis", "network-tennis", str(db), None).detector == "network-tennis"
     assert resolve(None, None, "classical", str(db), None).detector == "classical"
     params = tmp_path / "p.yaml"
     params.write_text("/**:\n  ros__parameters:\n    detector: network\n    sport: tennis\n")

@@ -121,3 +121,25 @@ def test_a_cut_between_two_cameras_of_one_feed_keeps_both_centres(calibrator):
     assert all(states[i][0] for i in range(40))
     assert sum(states[i][1] == TRACKING for i in range(40)) >= 36
     assert {states[i][2] for i in range(16, 32)} == {"behind_goal"}
+
+
+def test_a_club_courts_back_fence_camera_is_calibrated_and_placed_there():
+    """Tennis's ``club_end`` position: the wide-angle stream camera on a club court's back
+    fence, 4-7 m behind the baseline and 3-5 m up (the dev set's club clay clip), which the
+    broadcast end camera 16-24 m back does not hold. Its views are right, trusted and
+    placed at ``club_end``."""
+    template = load_template("tennis")
+    prior = load_prior("tennis")
+    db = build_database(load_feature("hog"), prior, template, n=6000, seed=5, progress=False)
+    cal = Calibrator(db, db.load_feature(), template)
+    rect = (0.0, 0.0, template.length, template.width)
+    results = []
+    for center, target, focal in (((-6.8, 5.7, 3.4), (12.0, 5.5), 760.0),
+                                  ((-4.5, 4.0, 5.0), (10.0, 6.0), 650.0),
+                                  ((-7.0, 7.0, 4.0), (13.0, 5.0), 900.0)):
+        cam = aimed_camera(center, target, focal)
+        est = cal.calibrate(render_edges(cam.homography, template, SIZE, line_width_px=4))
+        results.append((est.ok, round(iou_part(est.homography, cam.homography, SIZE, rect), 3),
+                        est.position))
+    assert all(ok and iou > 0.95 and where == "club_end" for ok, iou, where in results), \
+        results

@@ -42,7 +42,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
                                          "read at start and written as they are estimated")
     p.add_argument("--detector", default="default",
                    help="marking detector for RGB frames (default: the sport's, "
-                        "DEFAULT_DETECTOR: network-tennis for tennis, classical otherwise)")
+                        "DEFAULT_DETECTOR: classical for every sport)")
     p.add_argument("--workers", type=int, default=1, help="parallel processes (default 1)")
     p.add_argument("--sequence", action="store_true",
                    help="the inputs are one camera stream in order: track frame to frame "

@@ -79,7 +79,7 @@ def available_detectors() -> tuple[str, ...]:
     return tuple(sorted(_FACTORIES))
 
 
-DEFAULT_DETECTOR = {"soccer": "classical", "tennis": "network-tennis",
+DEFAULT_DETECTOR = {"soccer": "classical", "tennis": "classical",
                     "basketball": "classical", "ice_hockey": "classical",
                     "volleyball": "classical"}
 """Each sport's marking detector, chosen on real footage (``sportscal bench footage``, dev
@@ -90,10 +90,12 @@ part), not on the synthetic frames the networks were trained on:
   recall 0.76 against the soccer network's 0.74 / 0.74 at over 10x the time, and it
   calibrates the two WorldCup frames to IoU_part 97.1 / 98.8 % (network 97.0 / 96.7, frame
   17 refused);
-- tennis, ``network-tennis`` (2026-12-22): the tennis dev sources trust 1232 of 1392 frames
-  with it against 1227 with ``classical`` (Roland-Garros clay stills 16 of 16 against 11,
-  every broadcast clip 100 % with both, the club clay clip 0 with both), at 25-28 ms a
-  1280x720 frame against 13-19 ms;
+- tennis, ``classical`` (2026-12-22, once the prior held the club court's back-fence
+  camera): the tennis dev sources trust 1366 of 1392 frames with it against 1294 with
+  ``network-tennis``: the club clay clip 143 of 160 against 62 (the network misses the far
+  halves of its thin sidelines, and a pose one alley off was trusted), the Roland-Garros clay
+  stills 13 of 16 against 16, the broadcast clips 98-100 % with both; 16-24 ms a 1280x720
+  frame against 25-37 ms (before the club camera: 1232 with the network against 1227);
 - volleyball, ``classical`` (2026-12-22; before: its network, chosen on the synthetic bag):
   the PlusLiga dev clip trusts 282 of 300 frames with it, 0 with ``network-volleyball``
   (which still calibrates the synthetic ``bags/volleyball_synthetic``, where ``classical``
