@@ -35,6 +35,7 @@ import cv2
 import numpy as np
 
 from ..calibrator_setup import CalibratorSetup, add_fallback_arguments
+from ..camera import REFERENCE_WIDTH_PX, PTZCamera
 from ..camera_fit import fit_camera
 from ..fields import available_sports, load_template
 from ..footage.cameras import plausible
@@ -78,6 +79,21 @@ class FrameResult:
     """The prior's position nearest the labels' camera (a PTZ fit of their homography)."""
     camera: str = ""
     """The camera kind of the frame's shot (the manifest's ``shots`` or ``camera``)."""
+    pose: dict | None = None
+    """The estimate's camera (trusted or not): focal length (px of a 1280-wide frame), pan,
+    tilt and horizon roll (deg), centre (m, field frame); None without one."""
+
+
+def pose_record(camera: PTZCamera | None) -> dict | None:
+    """:attr:`FrameResult.pose` of a camera."""
+    if camera is None:
+        return None
+    f = camera.focal_length * REFERENCE_WIDTH_PX / camera.image_size[0]
+    return {"focal_px_1280": round(float(f), 1),
+            "pan_deg": round(float(np.degrees(camera.pan)), 3),
+            "tilt_deg": round(float(np.degrees(camera.tilt)), 3),
+            "roll_deg": round(float(np.degrees(camera.horizon_roll)), 3),
+            "center_m": [round(float(v), 2) for v in camera.center]}
 
 
 @dataclass
@@ -197,7 +213,7 @@ def _run_source(src: BenchSource, cal, args: argparse.Namespace, split: str) -> 
         r = FrameResult(fr.name, est.ok, est.state if tracker else "single", est.reason,
                         est.confidence, 1e3 * (t1 - t0), 1e3 * (t2 - t1), position=est.position,
                         true_position=_labels_position(cal, fr),
-                        camera=src.camera_of(fr.index))
+                        camera=src.camera_of(fr.index), pose=pose_record(est.camera))
         if est.ok:
             r.support = frame_support(fr.image, est.homography, template)
         if fr.truth is not None and est.homography is not None:
