@@ -327,7 +327,11 @@ class Tracker:
         if est.confidence >= self.calibrator.trust.confidence_threshold:
             self._since_confident = 0
         if self.config.center_frames > 0 and est.confidence >= self.config.center_confidence:
+            t0 = time.perf_counter()
             self._sample(levels, est.camera)
+            ms = 1e3 * (time.perf_counter() - t0)
+            est = replace(est, timing_ms={**est.timing_ms, "center_sample": ms,
+                                          "total": est.timing_ms.get("total", 0.0) + ms})
         return est
 
     def _sample(self, levels: DistancePyramid, camera: PTZCamera) -> None:

@@ -98,3 +98,17 @@ def _decode_all(bits):
     for i in range(len(bits)):
         out[i] = _value(bits.reshape(-1, 1, 1), i, 0, 0)
     return out
+
+
+def test_half_bits_are_numpys_float16_bits():
+    """The kept maps' float16 bits (OpenCV's conversion for float32 maps) equal numpy's cast
+    (round to nearest even), for 1- and 3-channel maps, with values past float16's range."""
+    from sportscal_core.alignment_kernel import half_bits
+    rng = np.random.default_rng(0)
+    for shape in ((37, 53), (36, 64, 3)):
+        m = (rng.standard_normal(shape) * 10.0 ** rng.uniform(-6, 6, shape)).astype(np.float32)
+        with np.errstate(over="ignore"):  # past 65504: inf, as OpenCV's
+            expected = m.astype(np.float16).view(np.uint16)
+        np.testing.assert_array_equal(half_bits(m), expected)
+    strided = np.zeros((8, 8, 3), np.float32)[:, ::2]
+    assert half_bits(strided).shape == (8, 4, 3)
