@@ -14,6 +14,7 @@ than tracking's (:data:`SAMPLE_CONFIG`).
 """
 from __future__ import annotations
 
+from concurrent.futures import Executor, Future
 from dataclasses import dataclass, field, replace
 
 import numpy as np
@@ -107,33 +108,65 @@ second (classical detector, zoomed-in views), where clutter within the truncatio
 after 50."""
 
 
+@dataclass(frozen=True)
+class _Unmade:
+    """A kept frame whose :class:`ViewProblem` is not made yet: its edge image at the
+    samples' level size (uint8, 0.2 MB at 640x360) and its camera for that size."""
+
+    edges: np.ndarray
+    camera: PTZCamera
+
+
 @dataclass
 class CenterSamples:
-    """Frames of one camera kept for :func:`fit_center`: each frame's problem on
-    ``config``'s level, made when the frame is added (a few ms at 640 px; its distance maps
-    kept as float16, 1.4 MB, which the kernels read as they are: :func:`half_bits`), its last
-    camera and its own centre."""
+    """Frames of one camera kept for :func:`fit_center`: each frame's edge image at
+    ``config``'s level, its last camera and its own centre. A frame's problem on that level
+    (a few ms at 640 px: its distance maps, kept as float16, 1.4 MB, which the kernels read
+    as they are: :func:`half_bits`) is made beside tracking, in the thread that fits them
+    (or when first fitted), so that keeping a frame costs tracking almost nothing."""
 
     template: FieldTemplate
     config: RefineConfig = SAMPLE_CONFIG
-    views: list[ViewProblem] = field(default_factory=list)
+    _entries: list = field(default_factory=list)  # ViewProblem; _Unmade or a Future of one
+    #                                                until fitted
     cameras: list[np.ndarray] = field(default_factory=list)  # (4,) log f, pan, tilt, roll
     centers: list[np.ndarray] = field(default_factory=list)  # each frame's own centre (m)
     added: int = 0  # frames added in all (kept or dropped since)
 
     def __len__(self) -> int:
-        return len(self.views)
+        return len(self._entries)
 
-    def add(self, levels: DistancePyramid, camera: PTZCamera) -> None:
+    @property
+    def views(self) -> list[ViewProblem]:
+        """The kept frames' problems, made now where they are not made yet (waiting for
+        those being made by an executor)."""
+        for i, entry in enumerate(self._entries):
+            if isinstance(entry, _Unmade):
+                self._entries[i] = self._made(entry)
+            elif isinstance(entry, Future):
+                self._entries[i] = entry.result()
+        return list(self._entries)
+
+    def _made(self, frame: _Unmade) -> ViewProblem:
+        view = view_problem(observe(frame.edges, self.config), self.template, frame.camera,
+                            self.config)
+        problem = view.problem
+        return replace(view, problem=(problem[0], half_bits(problem[1]), *problem[2:]))
+
+    def add(self, levels: DistancePyramid, camera: PTZCamera,
+            executor: Executor | None = None) -> None:
         """Keep a frame (its distance pyramid: the edge image, resized copies cached) and
-        its camera (at most :data:`MAX_SAMPLES`, thinned evenly)."""
+        its camera (at most :data:`MAX_SAMPLES`, thinned evenly). With an ``executor`` its
+        problem is made there (a tracker's fit thread: a fit submitted later to the same
+        single worker finds it made), else when first fitted."""
         h, w = levels.edges.shape
         width = min(self.config.level_widths[-1], w)
         size = (width, max(1, round(h * width / w)))
-        view = view_problem(observe(levels.resized(size), self.config), self.template,
-                            camera.scaled(size), self.config)
-        problem = view.problem
-        self._keep(replace(view, problem=(problem[0], half_bits(problem[1]), *problem[2:])),
+        small = levels.resized(size)
+        if small is levels.edges:  # the caller's own array: keep a copy
+            small = small.copy()
+        frame = _Unmade(small, camera.scaled(size))
+        self._keep(frame if executor is None else executor.submit(self._made, frame),
                    np.array([np.log(camera.focal_length * width / w), camera.pan, camera.tilt,
                              camera.roll]),
                    np.asarray(camera.center, dtype=np.float64))
@@ -141,16 +174,17 @@ class CenterSamples:
 
     def extend(self, other: "CenterSamples") -> None:
         """Keep ``other``'s frames too (frames of the same camera), thinned as by :meth:`add`."""
-        for kept in zip(other.views, other.cameras, other.centers):
+        for kept in zip(other._entries, other.cameras, other.centers):
             self._keep(*kept)
         self.added += other.added
 
-    def _keep(self, view: ViewProblem, camera: np.ndarray, center: np.ndarray) -> None:
+    def _keep(self, entry: "ViewProblem | _Unmade | Future", camera: np.ndarray,
+              center: np.ndarray) -> None:
         """Keep one frame; when full, drop every other kept one first."""
-        if len(self.views) >= MAX_SAMPLES:
-            for kept in (self.views, self.cameras, self.centers):
+        if len(self._entries) >= MAX_SAMPLES:
+            for kept in (self._entries, self.cameras, self.centers):
                 del kept[::2]
-        self.views.append(view)
+        self._entries.append(entry)
         self.cameras.append(camera)
         self.centers.append(center)
 

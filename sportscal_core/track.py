@@ -130,7 +130,7 @@ class Tracker:
         self._pending = CenterSamples(calibrator.template)  # the camera without one yet
         self._samples: dict[int, CenterSamples] = {}  # frames of each fixed centre
         self._fit: _CenterFitJob | None = None
-        self._pool: ThreadPoolExecutor | None = None  # runs the centre fits
+        self._pool: ThreadPoolExecutor | None = None  # makes kept frames, fits centres
         self._frames = 0  # frames seen
         self._stretch = 0  # trusted relocalisations and resets so far
 
@@ -347,23 +347,29 @@ class Tracker:
             if len(pending) and np.linalg.norm(pending.median_center() - camera.center) \
                     >= cfg.same_camera_m:
                 pending = self._pending = CenterSamples(template)
-            pending.add(levels, camera)
+            pending.add(levels, camera, self._executor())
             if pending.added >= cfg.center_frames:
                 self._pending = CenterSamples(template)
                 self._start_fit(pending, pending.median_center(), None)
             return
         samples = self._samples.setdefault(index, CenterSamples(template))
-        samples.add(levels, camera)
+        samples.add(levels, camera, self._executor())
         if cfg.center_refit_frames and not samples.added % cfg.center_refit_frames:
             self._start_fit(samples, self.centers[index], index)
+
+    def _executor(self) -> ThreadPoolExecutor:
+        """The one worker thread beside tracking that makes the kept frames' problems and
+        fits the centres, in the order submitted (a fit finds its frames made)."""
+        if self._pool is None:
+            self._pool = ThreadPoolExecutor(1, thread_name_prefix="sportscal-center-fit")
+        return self._pool
 
     def _start_fit(self, samples: CenterSamples, start: np.ndarray, index: int | None) -> None:
         """Fit ``samples``' centre from ``start`` (m) in the fit thread (see
         ``center_fit_lag_frames``)."""
-        if self._pool is None:
-            self._pool = ThreadPoolExecutor(1, thread_name_prefix="sportscal-center-fit")
-        self._fit = _CenterFitJob(self._pool.submit(_fitted, samples, start), samples, index,
-                                  self._stretch, self._frames + self.config.center_fit_lag_frames)
+        fitted = self._executor().submit(_fitted, samples, start)
+        self._fit = _CenterFitJob(fitted, samples, index, self._stretch,
+                                  self._frames + self.config.center_fit_lag_frames)
         self._take_fit()
 
     def _take_fit(self) -> None:

@@ -112,3 +112,22 @@ def test_half_bits_are_numpys_float16_bits():
         np.testing.assert_array_equal(half_bits(m), expected)
     strided = np.zeros((8, 8, 3), np.float32)[:, ::2]
     assert half_bits(strided).shape == (8, 4, 3)
+
+
+def test_frames_made_beside_tracking_are_the_frames_made_at_the_fit():
+    """A kept frame's problem made by an executor (a tracker's fit thread) is the one made
+    when the frames are first fitted, and fits to the same centre."""
+    from concurrent.futures import ThreadPoolExecutor
+    cams = frames(6)
+    pyramids = [observe(render_edges(c.homography, TEMPLATE, SIZE, line_width_px=4))
+                for c in cams]
+    later, beside = CenterSamples(TEMPLATE), CenterSamples(TEMPLATE)
+    with ThreadPoolExecutor(1) as pool:
+        for levels, cam in zip(pyramids, cams):
+            later.add(levels, cam)
+            beside.add(levels, cam, pool)
+        for a, b in zip(later.views, beside.views):
+            np.testing.assert_array_equal(a.problem[1], b.problem[1])
+            np.testing.assert_array_equal(a.camera, b.camera)
+        np.testing.assert_array_equal(later.fit(CENTER + OFF).center,
+                                      beside.fit(CENTER + OFF).center)
