@@ -86,6 +86,24 @@ def test_bench_footage_counts_each_camera_of_a_clip():
     assert not any("camera" in x for x in summarise("c", rows[:10], 0.2))
 
 
+def test_bench_footage_counts_trusted_centres_far_from_the_clips():
+    """A clip's trusted poses whose centres lie metres from the clip's median centre (the far
+    end of the centre-zoom trade-off: one broadcast camera does not move) are counted;
+    untrusted ones and stills are not."""
+    from sportscal_core.bench.footage import FrameResult, summarise
+
+    def row(i, ok, y):
+        return FrameResult(f"c#{i}", ok, "tracking", "", 0.7, 1.0, 1.0, support=0.5,
+                           camera="main", pose={"center_m": [52.0, y, 15.0]})
+
+    rows = [row(i, True, -40.0 + 0.1 * i) for i in range(8)]
+    rows += [row(8, True, -20.0), row(9, True, -19.0), row(10, False, 0.0)]
+    line = next(x for x in summarise("c", rows, 0.2, clip=True) if "trusted centres" in x)
+    assert line.endswith("2 of 10 over 5 m"), line
+    assert " 0.25 m median" in line, line
+    assert not any("trusted centres" in x for x in summarise("c", rows, 0.2))
+
+
 def _git(repo: Path, *args: str) -> str:
     return subprocess.run(["git", "-C", str(repo), *args], check=True, capture_output=True,
                           text=True).stdout.strip()
@@ -198,6 +216,8 @@ def test_bench_footage_on_a_clip(tiny_clip, capsys, tmp_path):
     assert int(trusted.split()[0]) >= 10, out
     check = next(x for x in out.splitlines() if "image check" in x)
     assert float(check.split("image check: ")[1].split(" %")[0]) >= 90.0, out
+    centres = next(x for x in out.splitlines() if "trusted centres" in x)
+    assert " 0 of " in centres, out  # one camera, no pose at the trade-off's far end
     sheet = cv2.imread(str(tmp_path / "sheets" / "dev_pan.avi.png"))
     assert sheet is not None and sheet.shape[1] == 3 * 640
     rows = (tmp_path / "sheets" / "dev_pan.avi.jsonl").read_text().splitlines()

@@ -9,6 +9,10 @@ reason, detector and calibrator ms, and for trusted poses:
 * the image check (``image_support``: the share of template points on a thin bright ridge of
   the frame itself, found without the detector): the share of trusted poses whose support is
   at least ``--min-support``;
+* for a clip, how far the trusted poses' centres lie from the clip's median centre (its
+  commonest camera kind: a broadcast camera does not move, so a pose over
+  :data:`FAR_CENTRE_M` off is at the far end of the centre-zoom trade-off, whatever its
+  homography; a clip that cuts between cameras of one kind spreads by their distance);
 * per camera kind, where the frames have more than one (a clip's ``shots`` in the manifest,
   by eye: main camera, close-ups, replays): frames and trusted share (close-ups, crowd and
   replay shots must have none);
@@ -256,8 +260,33 @@ def _labels_position(cal, fr) -> str | None:
     return cal.prior.position_names[int(cal.prior.position_of(cam.center, field)[0])]
 
 
-def summarise(name: str, results: list[FrameResult], min_support: float) -> list[str]:
-    """The printed lines of one source (or a total)."""
+FAR_CENTRE_M = 5.0
+"""A trusted pose whose centre lies this far from its clip's median centre is counted: a
+broadcast camera does not move, so such a pose sits at the far end of the centre-zoom
+trade-off (its homography may still fit)."""
+
+
+def centre_spread(results: list[FrameResult]) -> str | None:
+    """The line on the trusted poses' centres of one clip's camera (the clip's commonest
+    camera kind): their median and p95 distance (m) from the median centre and how many lie
+    over :data:`FAR_CENTRE_M` from it; None with fewer than two such poses."""
+    if not results:
+        return None
+    kind = Counter(r.camera for r in results).most_common(1)[0][0]
+    centres = np.array([r.pose["center_m"] for r in results
+                        if r.ok and r.pose is not None and r.camera == kind])
+    if len(centres) < 2:
+        return None
+    d = np.linalg.norm(centres - np.median(centres, axis=0), axis=1)
+    return (f"  trusted centres ({kind} camera): {np.median(d):.2f} m median, "
+            f"{np.percentile(d, 95):.2f} m p95 from the clip's median centre; "
+            f"{int(np.sum(d > FAR_CENTRE_M))} of {len(d)} over {FAR_CENTRE_M:g} m")
+
+
+def summarise(name: str, results: list[FrameResult], min_support: float,
+              clip: bool = False) -> list[str]:
+    """The printed lines of one source (or a total); ``clip``: the frames are one clip's, in
+    order (its trusted centres are summed up, :func:`centre_spread`)."""
     n = len(results)
     if n == 0:
         return [f"{name}: no frames"]
@@ -275,6 +304,9 @@ def summarise(name: str, results: list[FrameResult], min_support: float) -> list
     if ok:
         lines.append(f"  image check: {100 * np.mean(sup >= min_support):.1f} % of trusted "
                      f"poses pass (support >= {min_support}; median {np.median(sup):.2f})")
+    spread = centre_spread(results) if clip else None
+    if spread:
+        lines.append(spread)
     cameras = Counter(r.camera for r in results)
     if len(cameras) > 1:
         for camera, count in cameras.most_common():
@@ -323,7 +355,9 @@ def run(args: argparse.Namespace) -> int:
             if not res:
                 continue
             everything += res
-            print("\n".join(summarise(f"{src.name} ({src.sport})", res, args.min_support)))
+            clip = any(r.state != "single" for r in res)
+            print("\n".join(summarise(f"{src.name} ({src.sport})", res, args.min_support,
+                                       clip)))
         print("\n".join(summarise(f"total {split}", everything, args.min_support)))
     print(f"contact sheets: {args.sheets}/")
     return 0
