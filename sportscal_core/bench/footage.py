@@ -11,7 +11,7 @@ reason, detector and calibrator ms, and for trusted poses:
   at least ``--min-support``;
 * for a clip, how far the trusted poses' centres lie from the clip's median centre (its
   commonest camera kind: a broadcast camera does not move, so a pose over
-  :data:`FAR_CENTRE_M` off is at the far end of the centre-zoom trade-off, whatever its
+  :data:`FAR_CENTER_M` off is at the far end of the centre-zoom trade-off, whatever its
   homography; a clip that cuts between cameras of one kind spreads by their distance);
 * per camera kind, where the frames have more than one (a clip's ``shots`` in the manifest,
   by eye: main camera, close-ups, replays): frames and trusted share (close-ups, crowd and
@@ -260,16 +260,16 @@ def _labels_position(cal, fr) -> str | None:
     return cal.prior.position_names[int(cal.prior.position_of(cam.center, field)[0])]
 
 
-FAR_CENTRE_M = 5.0
+FAR_CENTER_M = 5.0
 """A trusted pose whose centre lies this far from its clip's median centre is counted: a
 broadcast camera does not move, so such a pose sits at the far end of the centre-zoom
 trade-off (its homography may still fit)."""
 
 
-def centre_spread(results: list[FrameResult]) -> str | None:
+def center_spread(results: list[FrameResult]) -> str | None:
     """The line on the trusted poses' centres of one clip's camera (the clip's commonest
     camera kind): their median and p95 distance (m) from the median centre and how many lie
-    over :data:`FAR_CENTRE_M` from it; None with fewer than two such poses."""
+    over :data:`FAR_CENTER_M` from it; None with fewer than two such poses."""
     if not results:
         return None
     kind = Counter(r.camera for r in results).most_common(1)[0][0]
@@ -280,13 +280,13 @@ def centre_spread(results: list[FrameResult]) -> str | None:
     d = np.linalg.norm(centres - np.median(centres, axis=0), axis=1)
     return (f"  trusted centres ({kind} camera): {np.median(d):.2f} m median, "
             f"{np.percentile(d, 95):.2f} m p95 from the clip's median centre; "
-            f"{int(np.sum(d > FAR_CENTRE_M))} of {len(d)} over {FAR_CENTRE_M:g} m")
+            f"{int(np.sum(d > FAR_CENTER_M))} of {len(d)} over {FAR_CENTER_M:g} m")
 
 
 def summarise(name: str, results: list[FrameResult], min_support: float,
               clip: bool = False) -> list[str]:
     """The printed lines of one source (or a total); ``clip``: the frames are one clip's, in
-    order (its trusted centres are summed up, :func:`centre_spread`)."""
+    order (its trusted centres are summed up, :func:`center_spread`)."""
     n = len(results)
     if n == 0:
         return [f"{name}: no frames"]
@@ -304,7 +304,7 @@ def summarise(name: str, results: list[FrameResult], min_support: float,
     if ok:
         lines.append(f"  image check: {100 * np.mean(sup >= min_support):.1f} % of trusted "
                      f"poses pass (support >= {min_support}; median {np.median(sup):.2f})")
-    spread = centre_spread(results) if clip else None
+    spread = center_spread(results) if clip else None
     if spread:
         lines.append(spread)
     cameras = Counter(r.camera for r in results)
