@@ -354,12 +354,12 @@ def align_batch(m, problem):
     ``problem`` = (points, level_maps, edge_px, field_map, to_map, truncation, sigma2,
     backward_weight): points (N, 3) homogeneous template points (m); level_maps (h, w, 3)
     observed truncated distance (level px, truncated at or beyond ``truncation``) and its
-    gradient, float32 or float16 as uint16 bits (:func:`half_bits`); edge_px (K, 3) homogeneous
-    observed edge pixel centres (level px); field_map (hm, wm) float32 template distance
-    (m; its gradient is computed where sampled: :func:`sobel`); to_map (4,) scale, x offset,
-    y offset of field metres -> field-map pixels and the gradient's scale (1 / 8 px per
-    field-map pixel, m); truncation (level px); sigma2 the Geman-McClure scale (px^2); the backward
-    term's weight.
+    gradient, float32 or float16 as uint16 bits (:func:`half_bits`); edge_px (K, 3)
+    homogeneous observed edge pixel centres (level px); field_map (hm, wm) float32 template
+    distance (m; its gradient is computed where sampled: :func:`_bilinear_sobel`); to_map
+    (4,) scale, x offset, y offset of field metres -> field-map pixels and the gradient's
+    scale (1 / 8 px per field-map pixel, m); truncation (level px); sigma2 the Geman-McClure
+    scale (px^2); the backward term's weight.
 
     Returns cost (B,) in [0, 1], n_in (B,) points in view, rf (B, N) forward residuals
     (inf outside the view) and rb (B, K) backward residuals.

@@ -235,8 +235,8 @@ class DistancePyramid(Sequence[DistanceLevel]):
         # the 5x5 chamfer distance is within ~2 % of the exact one (< 0.3 px inside the
         # truncation) and runs in half the time on one thread
         dist = truncated_distance(binary, trunc, precise=False)
-        maps = cv2.merge([dist, cv2.Sobel(dist, cv2.CV_32F, 1, 0, ksize=3, scale=0.125),
-                          cv2.Sobel(dist, cv2.CV_32F, 0, 1, ksize=3, scale=0.125)])
+        maps = cv2.merge([dist, cv2.Sobel(dist, cv2.CV_32F, 1, 0, ksize=3, scale=GRADIENT_SCALE),
+                          cv2.Sobel(dist, cv2.CV_32F, 0, 1, ksize=3, scale=GRADIENT_SCALE)])
         lit = cv2.findNonZero(binary)  # (x, y) in row-major order
         xy = np.zeros((0, 2)) if lit is None else lit.reshape(-1, 2) + 0.5
         pts = np.column_stack([xy, np.ones(len(xy))]).astype(np.float64)

@@ -118,14 +118,23 @@ def test_frames_made_beside_tracking_are_the_frames_made_at_the_fit():
     """A kept frame's problem made by an executor (a tracker's fit thread) is the one made
     when the frames are first fitted, and fits to the same centre."""
     from concurrent.futures import ThreadPoolExecutor
+
+    class Counting(ThreadPoolExecutor):
+        made = 0
+
+        def submit(self, fn, *args, **kwargs):
+            Counting.made += 1
+            return super().submit(fn, *args, **kwargs)
+
     cams = frames(6)
     pyramids = [observe(render_edges(c.homography, TEMPLATE, SIZE, line_width_px=4))
                 for c in cams]
     later, beside = CenterSamples(TEMPLATE), CenterSamples(TEMPLATE)
-    with ThreadPoolExecutor(1) as pool:
+    with Counting(1) as pool:
         for levels, cam in zip(pyramids, cams):
             later.add(levels, cam)
             beside.add(levels, cam, pool)
+        assert Counting.made == len(cams)  # each kept frame is made by the executor
         for a, b in zip(later.views, beside.views):
             np.testing.assert_array_equal(a.problem[1], b.problem[1])
             np.testing.assert_array_equal(a.camera, b.camera)

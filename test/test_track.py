@@ -50,6 +50,18 @@ def test_smooth_sequence_is_tracked_and_centre_converges(calibrator):
     assert tracker.center is not None and np.linalg.norm(tracker.center - CENTER) < 1.0
 
 
+def test_a_tracked_frame_counts_the_centre_sample_in_its_time(calibrator):
+    """Keeping a confident frame for its camera's centre fit is part of that frame's
+    ``timing_ms`` (``center_sample``, inside ``total``)."""
+    tracker = Tracker(calibrator)
+    for i in range(4):
+        est = tracker.update(edges_of(operator_camera(i)))
+    assert est.state == TRACKING and est.ok
+    t = est.timing_ms
+    assert t["center_sample"] > 0.0
+    assert t["total"] == pytest.approx(t["observe"] + t["track"] + t["center_sample"])
+
+
 def test_lost_stretch_then_recovery(calibrator):
     tracker = Tracker(calibrator)
     tracker.update(edges_of(operator_camera(0)))
